@@ -1,0 +1,106 @@
+"""Pressure probes, written in OpenFOAM's probe format to
+``postProcessing/<name>/<startTime>/<field>``.
+
+Two sampling modes:
+
+``wallParticle``  the value of the wall particle nearest each location, as the
+                  paper's sensors read it (free-surface-flagged wall particles
+                  read p = 0: the "false zero-pressure points").
+``interpolated``  a Shepard (kernel-normalised) interpolation over the fluid
+                  particles within the kernel support of the location; place
+                  the point about one d0 inside the fluid. Reads 0 when dry.
+"""
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+from scipy.spatial import cKDTree
+
+from sphfoam.interfaces import FunctionObject, PluginSettings
+from sphfoam.io.probefile import ProbeFileWriter
+from sphfoam.particles import FLUID, WALL
+
+
+class ProbesSettings(PluginSettings):
+    type: str = "probes"
+    fields: list[Literal["p", "rho", "U"]] = Field(["p"], description="sampled fields")
+    probeLocations: list[tuple[float, float]] = Field(..., min_length=1, json_schema_extra={"units": "m"},
+                                                      description="((x y [z]) ...)")
+    mode: Literal["wallParticle", "interpolated"] = Field("wallParticle", description="sampling rule")
+    writeControl: Literal["timeStep", "runTime"] = "timeStep"
+    writeInterval: float = Field(1, gt=0, description="steps (timeStep) or seconds (runTime)")
+
+    @field_validator("probeLocations", mode="before")
+    @classmethod
+    def _drop_z(cls, v):
+        return [tuple(p[:2]) if isinstance(p, (list, tuple)) else p for p in v]
+
+    @field_validator("fields", mode="before")
+    @classmethod
+    def _listify(cls, v):
+        return [v] if isinstance(v, str) else v
+
+
+def shepard(points, x, values, m, rho, kernel):
+    """Kernel-normalised interpolation of ``values`` (N,) or (N,k) at ``points``."""
+    tree = cKDTree(x)
+    out = np.zeros((len(points),) + values.shape[1:])
+    for a, idx in enumerate(tree.query_ball_point(points, kernel.support)):
+        if not idx:
+            continue
+        idx = np.asarray(idx)
+        w, _ = kernel.evaluate(np.hypot(*(x[idx] - points[a]).T))
+        wv = w * m[idx] / rho[idx]
+        s = wv.sum()
+        if s > 0:
+            out[a] = np.tensordot(wv, values[idx], axes=1) / s
+    return out
+
+
+class Probes(FunctionObject):
+    type_name = "probes"
+    summary = "pressure (rho, U) at points: nearest wall particle or Shepard interpolation"
+    Settings = ProbesSettings
+
+    def start(self, run):
+        s = self.settings
+        self.locations = np.asarray(s.probeLocations, dtype=float)
+        folder = run.path / "postProcessing" / self.name / run.start_name
+        self.writers = {f: ProbeFileWriter(folder / f, self.locations) for f in s.fields}
+        self.next_time = run.t
+        if s.mode == "wallParticle":
+            walls = np.flatnonzero(run.ps.kind == WALL)
+            if len(walls) == 0:
+                raise ValueError(f"functions.{self.name}: mode wallParticle needs wall particles")
+            dist, k = cKDTree(run.ps.x[walls]).query(self.locations)
+            self.index = walls[k]
+            self.distance = dist
+        self.sample(run)
+
+    def values(self, run, name):
+        ps = run.ps
+        arr = {"p": ps.p, "rho": ps.rho, "U": ps.u}[name]
+        if self.settings.mode == "wallParticle":
+            return arr[self.index]
+        fluid = ps.kind == FLUID
+        return shepard(self.locations, ps.x[fluid], arr[fluid], ps.m[fluid], ps.rho[fluid],
+                       run.case.kernel)
+
+    def sample(self, run):
+        for name, w in self.writers.items():
+            w.write(run.t, self.values(run, name))
+
+    def execute(self, run):
+        s = self.settings
+        if s.writeControl == "timeStep":
+            if run.step % int(s.writeInterval) == 0:
+                self.sample(run)
+        elif run.t >= self.next_time - 1e-12:
+            self.sample(run)
+            self.next_time = run.t + s.writeInterval
+
+    def end(self, run):
+        for w in getattr(self, "writers", {}).values():
+            w.close()

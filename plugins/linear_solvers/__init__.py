@@ -1,0 +1,13 @@
+"""Linear solvers for the PPE. Each reports iterations and the true residual."""
+from sphfoam import hookimpl
+
+from .amg import AMGSolver
+from .direct import DirectSolver
+from .krylov import JacobiBiCGStab
+
+
+@hookimpl
+def sphfoam_register(registry):
+    registry.add(DirectSolver)
+    registry.add(JacobiBiCGStab)
+    registry.add(AMGSolver)

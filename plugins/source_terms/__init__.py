@@ -1,0 +1,13 @@
+"""PPE source terms (right-hand side b of div(1/rho* grad p) = b)."""
+from sphfoam import hookimpl
+
+from .density_invariant import DensityInvariantSource
+from .higher_order import HigherOrderSource
+from .sinusoidal import SinusoidalSource
+
+
+@hookimpl
+def sphfoam_register(registry):
+    registry.add(DensityInvariantSource)
+    registry.add(HigherOrderSource)
+    registry.add(SinusoidalSource)

@@ -1,0 +1,144 @@
+"""The ``sphfoam`` command line.
+
+    sphfoam run CASE         run a case (writes time directories, .pvd, postProcessing/)
+    sphfoam check CASE       parse and validate a case without running it
+    sphfoam plugins          list every registered type per category with its source
+    sphfoam help CAT TYPE    a plugin's settings with defaults and units
+    sphfoam cache clear      remove numba's compiled-kernel caches
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import CaseError, RunFailure
+
+
+def _cmd_run(args) -> int:
+    from .config.case import load_case
+    from .runner import run_case
+
+    case = load_case(args.case)
+    run_case(case, progress=False if args.no_progress else None)
+    return 0
+
+
+def _cmd_check(args) -> int:
+    from .config.case import load_case
+    from .geometry import build_particles
+    from .particles import DUMMY, FLUID, WALL
+
+    case = load_case(args.case)
+    ps = build_particles(case.particle_dict, case.setup.rho0, case.kernel)
+    n = {k: int((ps.kind == v).sum()) for k, v in (("fluid", FLUID), ("wall", WALL), ("dummy", DUMMY))}
+    print(f"{args.case}: OK. method {case.method}; {ps.n} particles ({n['fluid']} fluid, "
+          f"{n['wall']} wall, {n['dummy']} dummy); functions: "
+          f"{', '.join(f'{fo.name} ({fo.type_name})' for fo in case.function_objects) or 'none'}")
+    return 0
+
+
+def _cmd_plugins(args) -> int:
+    from .registry import CATEGORIES, get_registry
+
+    reg = get_registry()
+    for cat in CATEGORIES:
+        print(f"{cat}:")
+        for name in reg.names(cat):
+            cls = reg.get(cat, name)
+            print(f"  {name:<20} {reg.source(cat, name):<22} {getattr(cls, 'summary', '')}")
+    return 0
+
+
+def _cmd_help(args) -> int:
+    from .registry import CATEGORIES, UnknownTypeError, get_registry
+
+    reg = get_registry()
+    if args.category not in CATEGORIES:
+        print(f"Unknown category {args.category!r}. Valid categories are: ({' '.join(CATEGORIES)})",
+              file=sys.stderr)
+        return 2
+    try:
+        cls = reg.get(args.category, args.type)
+    except UnknownTypeError as e:
+        print(e, file=sys.stderr)
+        return 2
+    print(f"{args.category} {args.type}  ({reg.source(args.category, args.type)})")
+    if cls.summary:
+        print(f"  {cls.summary}")
+    if cls.__doc__:
+        print("\n".join("  " + line.strip() for line in cls.__doc__.strip().splitlines()))
+    choices = getattr(cls, "choices", None)
+    if choices:
+        for k, v in choices.items():
+            print(f"  {k:<20} {v}")
+    for name, f in cls.Settings.model_fields.items():
+        if name == "type":
+            continue
+        extra = f.json_schema_extra or {}
+        default = "(required)" if f.is_required() else repr(f.default)
+        print(f"  {name:<16} default {default:<12} units {extra.get('units', '-'):<8} {f.description or ''}")
+    return 0
+
+
+def _cmd_cache(args) -> int:
+    import shutil
+
+    roots = [Path(__file__).parent]
+    try:
+        import sphfoam_plugins
+
+        roots.append(Path(sphfoam_plugins.__file__).parent)
+    except ImportError:
+        pass
+    n = 0
+    for root in roots:
+        for f in list(root.rglob("__pycache__/*.nbi")) + list(root.rglob("__pycache__/*.nbc")):
+            f.unlink()
+            n += 1
+    print(f"removed {n} numba cache files")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sphfoam", description="Incompressible SPH with OpenFOAM-style cases")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a case")
+    r.add_argument("case", type=Path)
+    r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+    r.set_defaults(func=_cmd_run)
+    c = sub.add_parser("check", help="validate a case without running it")
+    c.add_argument("case", type=Path)
+    c.set_defaults(func=_cmd_check)
+    pl = sub.add_parser("plugins", help="list registered plugin types")
+    pl.set_defaults(func=_cmd_plugins)
+    h = sub.add_parser("help", help="settings of a plugin type")
+    h.add_argument("category")
+    h.add_argument("type")
+    h.set_defaults(func=_cmd_help)
+    ca = sub.add_parser("cache", help="numba cache maintenance")
+    ca.add_argument("action", choices=["clear"])
+    ca.set_defaults(func=_cmd_cache)
+    try:
+        from .registry import get_plugins
+
+        get_plugins().pm.hook.sphfoam_add_cli_options(subparsers=sub)
+    except Exception:  # a broken third-party plugin must not break `sphfoam --help`
+        pass
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except CaseError as e:
+        print(f"Error: {e}", file=sys.stderr)
+        return 2
+    except RunFailure as e:
+        print(f"Error: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

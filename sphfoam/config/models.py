@@ -1,0 +1,149 @@
+"""pydantic models of the case dictionaries. Every key has a default (where one
+makes sense), a description and a unit; unknown keys are rejected."""
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+
+
+def _strip_dimensions(v):
+    """Accept ``1000``, ``[1 -3 0 0 0 0 0] 1000`` or ``rho [1 -3 ...] 1000``."""
+    if isinstance(v, (list, tuple)):
+        nums = [x for x in v if isinstance(x, (int, float)) and not isinstance(x, bool)]
+        if nums and not isinstance(v[-1], (list, tuple)):
+            return v[-1]
+    return v
+
+
+def _foam_bool(v):
+    if isinstance(v, str) and v.lower() in ("on", "off", "yes", "no", "true", "false", "y", "n"):
+        return v.lower() in ("on", "yes", "true", "y")
+    return v
+
+
+Scalar = Annotated[float, BeforeValidator(_strip_dimensions)]
+FoamBool = Annotated[bool, BeforeValidator(_foam_bool)]
+Vec2 = Annotated[tuple[float, float], BeforeValidator(lambda v: tuple(v[:2]) if isinstance(v, (list, tuple)) and len(v) == 3 else v)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+def _units(u: str, desc: str, **kw):
+    return dict(description=desc, json_schema_extra={"units": u}, **kw)
+
+
+class ControlDict(Strict):
+    FoamFile: dict | None = None
+    application: str = Field("sphfoam", description="informative only")
+    startFrom: Literal["startTime", "latestTime"] = Field("startTime", description="latestTime resumes from the newest time directory")
+    startTime: float = Field(0.0, ge=0, **_units("s", "start time"))
+    stopAt: Literal["endTime"] = "endTime"
+    endTime: float = Field(..., gt=0, **_units("s", "end time"))
+    deltaT: float = Field(1e-4, gt=0, **_units("s", "initial time step (the fixed one if adjustTimeStep is off)"))
+    adjustTimeStep: FoamBool = Field(True, description="adaptive time step (Courant, viscous, caps)")
+    maxCo: float = Field(0.1, gt=0, le=0.5, **_units("-", "largest particle displacement per step, in units of d0 (paper: 0.1)"))
+    maxDeltaT: float = Field(math.inf, gt=0, **_units("s", "upper cap on the time step"))
+    minDeltaT: float = Field(1e-9, gt=0, **_units("s", "a time step below this stops the run"))
+    writeControl: Literal["adjustableRunTime", "runTime", "timeStep"] = "adjustableRunTime"
+    writeInterval: float = Field(..., gt=0, **_units("s or steps", "output interval"))
+    writeFormat: Literal["binary"] = "binary"
+    timeFormat: Literal["general"] = "general"
+    timePrecision: int = Field(6, ge=1, le=17, description="significant digits of time directory names")
+    writeFields: list[str] = Field(["p", "U", "rho", "kind", "freeSurface", "id", "mass"],
+                                   description="fields written to particles.vtu (restart fields are always written)")
+    libs: list[str] = Field([], description="extra plugin modules (import names or .py files relative to the case)")
+    functions: dict[str, dict] = Field({}, description="function objects (probes, ...), each with its own type")
+    logInterval: int = Field(1, ge=1, description="print a log block every N steps")
+
+    @field_validator("libs", "writeFields", mode="before")
+    @classmethod
+    def _listify(cls, v):
+        return [v] if isinstance(v, str) else v
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.endTime <= self.startTime:
+            raise ValueError(f"endTime ({self.endTime}) must be after startTime ({self.startTime})")
+        if self.writeControl == "timeStep" and self.writeInterval != int(self.writeInterval):
+            raise ValueError("with writeControl timeStep, writeInterval is a whole number of steps")
+        return self
+
+
+class SphSchemes(Strict):
+    FoamFile: dict | None = None
+    method: str = Field("CISPH-HS-ASA", description="a method preset (paper Table 1); see `sphfoam plugins`")
+    hByD0: float = Field(1.2, gt=0.5, le=3, **_units("-", "smoothing length h / d0 (paper: 1.2)"))
+    kernel: dict = Field({"type": "cubicSpline"}, description="kernel { type ...; }")
+    gradientCorrection: dict | None = Field(None, description="overrides the method's choice")
+    sourceTerm: dict | None = Field(None, description="overrides the method's choice")
+    freeSurface: dict | None = Field(None, description="overrides the method's choice")
+    additionalSources: dict[str, dict] = Field({}, description="extra PPE source terms, summed (e.g. Eq. 17)")
+    etaSqrByHSqr: float = Field(0.01, ge=0, **_units("-", "eta^2/h^2 regularising Eq. 7 (Shao & Lo)"))
+
+
+class Guards(Strict):
+    maxDensityRatio: float = Field(1.3, gt=1, **_units("-", "rho*/rho0 above this stops the run"))
+    abortResidual: float = Field(1e-3, gt=0, **_units("-", "a PPE true residual above this stops the run"))
+    domain: tuple[float, float, float, float] | None = Field(
+        None, **_units("m", "(xmin ymin xmax ymax) fluid may not leave; default: the walls' box, open 1 box height upward"))
+
+
+class SphSolution(Strict):
+    FoamFile: dict | None = None
+    PPE: dict = Field({"solver": "amg"}, description="PPE { solver amg|bicgstab|direct; tolerance 1e-8; maxIter 1000; }")
+    guards: Guards = Guards()
+
+
+class FluidBox(Strict):
+    type: Literal["box"] = "box"
+    min: Vec2 = Field(..., **_units("m", "lower-left corner"))
+    max: Vec2 = Field(..., **_units("m", "upper-right corner"))
+    velocity: Vec2 = Field((0.0, 0.0), **_units("m/s", "initial velocity"))
+
+    @model_validator(mode="after")
+    def _order(self):
+        if not (self.max[0] > self.min[0] and self.max[1] > self.min[1]):
+            raise ValueError(f"max {self.max} must be above and right of min {self.min}")
+        return self
+
+
+class PolylineWall(Strict):
+    type: Literal["polyline"] = "polyline"
+    points: list[Vec2] = Field(..., min_length=2, **_units("m", "vertices; wall particles every d0 along it"))
+    dummyLayers: int = Field(2, ge=0, le=6, description="dummy layers behind the wall")
+    dummySide: Literal["left", "right"] = Field(..., description="side of the walking direction where dummies go")
+
+
+class BoxWall(Strict):
+    """A solid rectangular block: wall particles on its outline, dummies inside."""
+    type: Literal["box"] = "box"
+    min: Vec2
+    max: Vec2
+    dummyLayers: int = Field(2, ge=0, le=6)
+
+
+WallSpec = Annotated[Union[PolylineWall, BoxWall], Field(discriminator="type")]
+
+
+class ParticleDict(Strict):
+    FoamFile: dict | None = None
+    d0: float = Field(..., gt=0, **_units("m", "initial particle spacing"))
+    fluid: dict[str, FluidBox] = Field(..., min_length=1)
+    walls: dict[str, WallSpec] = Field({})
+
+
+class TransportProperties(Strict):
+    FoamFile: dict | None = None
+    rho: Scalar = Field(1000.0, gt=0, **_units("kg/m^3", "reference density rho0"))
+    nu: Scalar = Field(1e-6, ge=0, **_units("m^2/s", "laminar kinematic viscosity nu0"))
+    transportModel: str | None = None
+
+
+class Gravity(Strict):
+    FoamFile: dict | None = None
+    dimensions: Any = None
+    value: Vec2 = Field((0.0, -9.81), **_units("m/s^2", "gravitational acceleration"))

@@ -1,0 +1,137 @@
+"""Particles from ``system/particleDict``: fluid blocks on a regular lattice of
+spacing d0, walls from polylines or solid boxes with their dummy layers.
+
+Conventions (cases.md §0):
+
+* Wall particles sit *on* the wall line, every d0 (segments are divided into
+  whole numbers of intervals). Dummy layers are offset by d0, 2d0, ... to the
+  ``dummySide`` of the walking direction, each layer extended by its own depth at
+  both ends so that corners are filled.
+* A fluid block fills the lattice points ``min + (i, j) d0`` inside it; a point
+  closer than d0/2 to a wall or dummy particle is dropped. A tank wall at y = 0
+  and a block from y = 0 to 1.04 m with d0 = 0.04 m thus gives 26 fluid rows at
+  y = d0 ... 26 d0, i.e. a water depth of 1.04 m above the wall particles.
+* Every particle has the same mass m = rho0 / sum_j W(|r_j|) over a full regular
+  lattice, so an interior particle of the initial lattice has exactly rho0.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .config.models import BoxWall, ParticleDict, PolylineWall
+from .particles import DUMMY, FLUID, WALL, ParticleSet
+
+
+def _polyline_particles(points, d0, layers, side):
+    pts = np.asarray(points, dtype=float)
+    walls, dummies, segs = [], [], []
+    for a, b in zip(pts[:-1], pts[1:]):
+        L = float(np.hypot(*(b - a)))
+        if L == 0:
+            continue
+        t = (b - a) / L
+        nrm = np.array([-t[1], t[0]]) if side == "left" else np.array([t[1], -t[0]])
+        n = max(1, int(round(L / d0)))
+        s = L / n
+        k = np.arange(n + 1)
+        walls.append(a + np.outer(k * s, t))
+        for lay in range(1, layers + 1):
+            kk = np.arange(-lay, n + lay + 1)
+            dummies.append(a + lay * d0 * nrm + np.outer(kk * s, t))
+        segs.append((a, b, nrm))
+    return walls, dummies, segs
+
+
+def _box_outline(box: BoxWall):
+    (x0, y0), (x1, y1) = box.min, box.max
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)]  # CCW: inside is on the left
+
+
+def _signed_side(points, segs):
+    """Signed distance to the nearest segment, > 0 on its dummy side."""
+    best = np.full(len(points), np.inf)
+    sign = np.ones(len(points))
+    for a, b, nrm in segs:
+        ab = b - a
+        tpar = np.clip(((points - a) @ ab) / (ab @ ab), 0.0, 1.0)
+        foot = a + np.outer(tpar, ab)
+        d = np.hypot(*(points - foot).T)
+        closer = d < best - 1e-12
+        best[closer] = d[closer]
+        sign[closer] = np.sign((points[closer] - foot[closer]) @ nrm + 1e-15)
+    return best * sign
+
+
+def _dedupe(points, keep_first_of, tol):
+    """Drop points closer than tol to an earlier point (order = priority)."""
+    if len(points) == 0:
+        return np.zeros(len(points), dtype=bool)
+    tree = cKDTree(points)
+    keep = np.ones(len(points), dtype=bool)
+    for i, j in sorted(tree.query_pairs(tol)):
+        if keep[i] and keep[j]:
+            keep[j] = False
+    return keep
+
+
+def lattice_mass(rho0: float, d0: float, kernel) -> float:
+    """m such that a particle in a full regular lattice has density rho0."""
+    reach = int(np.ceil(kernel.support / d0)) + 1
+    g = np.arange(-reach, reach + 1) * d0
+    X, Y = np.meshgrid(g, g)
+    w, _ = kernel.evaluate(np.hypot(X, Y).ravel())
+    return rho0 / float(w.sum())
+
+
+def build_particles(pd: ParticleDict, rho0: float, kernel) -> ParticleSet:
+    d0 = pd.d0
+    wall_pts, dummy_pts, segs = [], [], []
+    for spec in pd.walls.values():
+        if isinstance(spec, PolylineWall):
+            w, d, s = _polyline_particles(spec.points, d0, spec.dummyLayers, spec.dummySide)
+        else:
+            w, d, s = _polyline_particles(_box_outline(spec), d0, spec.dummyLayers, "left")
+        wall_pts += w
+        dummy_pts += d
+        segs += s
+    W = np.vstack(wall_pts) if wall_pts else np.zeros((0, 2))
+    D = np.vstack(dummy_pts) if dummy_pts else np.zeros((0, 2))
+    if len(D) and segs:
+        D = D[_signed_side(D, segs) > 0.25 * d0]  # never behind-the-wall on the fluid side
+    B = np.vstack([W, D])
+    bkind = np.r_[np.full(len(W), WALL), np.full(len(D), DUMMY)]
+    keep = _dedupe(B, None, 0.5 * d0)
+    B, bkind = B[keep], bkind[keep]
+
+    fluid, vel = [], []
+    for blk in pd.fluid.values():
+        nx = int(round((blk.max[0] - blk.min[0]) / d0))
+        ny = int(round((blk.max[1] - blk.min[1]) / d0))
+        gx = blk.min[0] + d0 * np.arange(nx + 1)
+        gy = blk.min[1] + d0 * np.arange(ny + 1)
+        X, Y = np.meshgrid(gx, gy)
+        P = np.c_[X.ravel(), Y.ravel()]
+        fluid.append(P)
+        vel.append(np.tile(blk.velocity, (len(P), 1)))
+    F = np.vstack(fluid)
+    U = np.vstack(vel)
+    if len(B):
+        dist, _ = cKDTree(B).query(F)
+        ok = dist > 0.5 * d0
+        if segs:
+            ok &= _signed_side(F, segs) < 0.0
+        F, U = F[ok], U[ok]
+    keep = _dedupe(F, None, 0.5 * d0)
+    F, U = F[keep], U[keep]
+
+    x = np.vstack([F, B])
+    kind = np.r_[np.full(len(F), FLUID), bkind].astype(np.int64)
+    n = len(x)
+    m = np.full(n, lattice_mass(rho0, d0, kernel))
+    u = np.zeros((n, 2))
+    u[: len(F)] = U
+    return ParticleSet(
+        x=np.ascontiguousarray(x), u=u, p=np.zeros(n), rho=np.full(n, rho0), m=m,
+        kind=kind, id=np.arange(n, dtype=np.int64),
+    )

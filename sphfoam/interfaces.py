@@ -1,0 +1,171 @@
+"""Small typed interfaces, one per extension point.
+
+Every selectable type is a class with three class attributes:
+
+``category``   which run-time selection table it belongs to,
+``type_name``  the name a case selects it by (``type cubicSpline;``),
+``Settings``   a pydantic model of its own coefficients (``extra="forbid"``), with
+               ``description`` and ``units`` for ``sphfoam help``.
+
+It is built as ``cls(settings, setup)`` with a :class:`SetupContext`. Hot-loop
+plugins do their work in numba-compiled functions over the flat arrays of the
+shared :class:`~sphfoam.neighbours.Neighbours` pair list and :class:`StepState`;
+they never search neighbours themselves.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from .neighbours import Neighbours
+
+
+class PluginSettings(BaseModel):
+    """Base of every plugin's settings model: unknown keys are errors."""
+    model_config = ConfigDict(extra="forbid")
+    type: str
+
+
+@dataclass(frozen=True)
+class SetupContext:
+    """What a plugin may know at construction time."""
+    d0: float       # initial particle spacing [m]
+    h: float        # smoothing length [m]
+    rho0: float     # reference density [kg/m^3]
+    nu: float       # kinematic viscosity [m^2/s]
+    gravity: tuple  # (gx, gy) [m/s^2]
+    case_dir: Any = None
+
+
+@dataclass
+class StepState:
+    """Per-step arrays handed to the plugins (PySPH-style separation of the
+    equations from the integrator). Geometry (``nbr``) is at the step's start
+    positions ``x``; ``x_star``/``rho_star`` are the predicted ones."""
+    t: float
+    dt: float
+    x: np.ndarray
+    x_star: np.ndarray
+    u: np.ndarray
+    u_star: np.ndarray
+    rho: np.ndarray
+    rho_star: np.ndarray
+    m: np.ndarray
+    kind: np.ndarray
+    nbr: Neighbours
+    rho0: float
+    d0: float
+    h: float
+
+
+class Plugin:
+    category: ClassVar[str]
+    type_name: ClassVar[str]
+    Settings: ClassVar[type[PluginSettings]] = PluginSettings
+    summary: ClassVar[str] = ""
+
+    def __init__(self, settings: PluginSettings, setup: SetupContext):
+        self.settings = settings
+        self.setup = setup
+
+
+class Kernel(Plugin):
+    """Smoothing kernel W(r, h). ``support`` is the radius of compact support [m]."""
+    category = "kernel"
+
+    @property
+    def h(self) -> float:
+        return self.setup.h
+
+    @property
+    def support(self) -> float:
+        raise NotImplementedError
+
+    def evaluate(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """W and dW/dr at the pair distances ``r`` (flat float64 arrays)."""
+        raise NotImplementedError
+
+    def w_at_zero(self) -> float:
+        return float(self.evaluate(np.zeros(1))[0][0])
+
+
+class GradientCorrection(Plugin):
+    """Kernel-gradient correction used in the viscous term (Eqs. 10-11)."""
+    category = "gradientCorrection"
+
+    def corrected_gradients(self, state: StepState) -> tuple[np.ndarray, np.ndarray]:
+        """Per-pair corrected grad_i W_ij (gx, gy)."""
+        raise NotImplementedError
+
+
+class SourceTerm(Plugin):
+    """Right-hand side b of the PPE  div(1/rho* grad p)_i = b_i  (Eq. 8, 16, 17).
+
+    Sign convention: compression (rho* > rho0, or div u* < 0) gives b < 0, which
+    gives a positive pressure."""
+    category = "sourceTerm"
+
+    def source(self, state: StepState) -> np.ndarray:
+        raise NotImplementedError
+
+
+class FreeSurfaceDetector(Plugin):
+    """Marks the particles that get the Dirichlet condition p = 0 (Eq. 9, 19).
+    Applied to fluid and wall particles (never to dummies)."""
+    category = "freeSurface"
+
+    def detect(self, state: StepState) -> np.ndarray:
+        raise NotImplementedError
+
+
+@dataclass
+class SolveInfo:
+    iterations: int
+    residual: float   # true relative residual ||b - A x|| / ||b||
+    converged: bool
+    solver: str = ""
+
+
+class LinearSolver(Plugin):
+    """Solves the assembled PPE A x = b (A: scipy CSR)."""
+    category = "linearSolver"
+
+    def solve(self, A, b: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, SolveInfo]:
+        raise NotImplementedError
+
+
+class FunctionObject(Plugin):
+    """Run-time post-processing, as OpenFOAM's function objects: probes, gauges.
+
+    ``start(run)`` once after set-up, ``execute(run)`` after every accepted time
+    step, ``end(run)`` at the end (also after a failure)."""
+    category = "functionObject"
+
+    def __init__(self, settings, setup, name: str = ""):
+        super().__init__(settings, setup)
+        self.name = name
+
+    def start(self, run) -> None:
+        pass
+
+    def execute(self, run) -> None:
+        pass
+
+    def end(self, run) -> None:
+        pass
+
+
+class MethodPreset(Plugin):
+    """A named bundle of plugin choices (paper Table 1). ``choices`` maps a
+    ``sphSchemes`` key to the sub-dictionary it stands for."""
+    category = "method"
+    choices: ClassVar[dict[str, dict]] = {}
+
+
+def true_residual(A, x: np.ndarray, b: np.ndarray) -> float:
+    nb_ = float(np.linalg.norm(b))
+    r = float(np.linalg.norm(b - A @ x))
+    return r / nb_ if nb_ > 0 else r

@@ -1,0 +1,140 @@
+"""One ISPH time step (the projection method of paper §2). This is the only
+place the call order is written down:
+
+ 1. neighbours   one CSR pair list at r^n (support + skin), with W_ij, grad W_ij
+ 2. density      rho^n_i = sum_j m_j W_ij                                 (Eq. 3)
+ 3. viscosity    a_visc = nu lap u^n with plain or corrected grad W  (Eqs. 5-6, 10-11)
+ 4. time step    dt from the displacement, viscous and user bounds
+ 5. prediction   u* = u^n + dt (g + a_visc),  r* = r^n + dt u*           (fluid only)
+ 6. density      rho*_i at r* over the same pair list                      (Eq. 3)
+ 7. free surface p = 0 where the detector says so                     (Eq. 9 / 19)
+ 8. source       b = sourceTerm + additionalSources               (Eq. 8 / 16, 17)
+ 9. PPE          assemble div(1/rho* grad p) = b with the Eq. 7 Laplacian; solve
+10. dummies      p_dummy = p of the nearest wall particle
+11. correction   u^{n+1} = u* - dt (1/rho* grad p)                          (Eq. 4)
+12. positions    r^{n+1} = r^n + dt (u^n + u^{n+1}) / 2      (Shao & Lo 2003)
+
+Geometry (r_ij, grad W_ij) is taken at r^n for every operator; only rho* uses r*.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .interfaces import SolveInfo, StepState
+from .neighbours import attach_kernel, find_neighbours
+from .operators.density import density_at, summation_density
+from .operators.laplacian import assemble_ppe
+from .operators.pressure_gradient import pressure_acceleration
+from .operators.viscosity import viscous_acceleration
+from .particles import DUMMY, FLUID, ParticleSet
+from .timestep import choose_dt
+
+
+@dataclass
+class Scheme:
+    """The selected plugins and numerical settings of a run."""
+    kernel: object
+    correction: object
+    source: object
+    extra_sources: list
+    free_surface: object
+    solver: object
+    rho0: float
+    nu: float
+    gravity: np.ndarray
+    d0: float
+    h: float
+    eta2: float
+    max_co: float
+    adjust_dt: bool = True
+
+
+@dataclass
+class StepReport:
+    dt: float
+    solve: SolveInfo
+    n_unknowns: int
+    n_free_surface: int
+    timings: dict = field(default_factory=dict)
+    state: StepState | None = None
+
+
+def skin(scheme: Scheme) -> float:
+    """Extra search radius that covers the relative displacement of a pair (2 maxCo d0)."""
+    return 2.0 * scheme.max_co * scheme.d0 * 1.05
+
+
+def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: float | None = None) -> StepReport:
+    """Advance ``ps`` in place by one step from time ``t``; ``dt_cap`` bounds dt."""
+    clock = time.perf_counter
+    tm = {}
+    t0 = clock()
+    fluid = ps.kind == FLUID
+    # 1. neighbours
+    nbr = attach_kernel(find_neighbours(ps.x, scheme.kernel.support + skin(scheme)), scheme.kernel)
+    t1 = clock(); tm["neighbours"] = t1 - t0
+    # 2. density at r^n
+    rho_n = summation_density(nbr.indptr, nbr.j, nbr.w, ps.m, nbr.w0)
+    state = StepState(t=t, dt=0.0, x=ps.x, x_star=None, u=ps.u, u_star=None, rho=rho_n,
+                      rho_star=None, m=ps.m, kind=ps.kind, nbr=nbr, rho0=scheme.rho0,
+                      d0=scheme.d0, h=scheme.h)
+    # 3. viscous acceleration
+    if scheme.nu > 0:
+        cgx, cgy = scheme.correction.corrected_gradients(state)
+        a_visc = viscous_acceleration(nbr.indptr, nbr.j, nbr.dx, nbr.dy, nbr.r, cgx, cgy,
+                                      ps.m, rho_n, ps.u, scheme.nu, fluid)
+    else:
+        a_visc = np.zeros_like(ps.u)
+    a_pred = a_visc + scheme.gravity * fluid[:, None]
+    # 4. time step
+    if fixed_dt is not None:
+        dt = min(fixed_dt, dt_cap)
+    else:
+        dt = min(choose_dt(ps.u[fluid], a_pred[fluid], max_co=scheme.max_co, d0=scheme.d0,
+                           h=scheme.h, nu=scheme.nu, max_dt=np.inf), dt_cap)
+    state.dt = dt
+    # 5. prediction
+    u_star = ps.u + dt * a_pred
+    x_star = ps.x + dt * u_star * fluid[:, None]
+    state.u_star, state.x_star = u_star, x_star
+    # 6. predicted density (a fresh search only if a pair could have crossed the skin)
+    disp = float(np.sqrt(((x_star - ps.x) ** 2).sum(axis=1).max())) if ps.n else 0.0
+    if 2.0 * disp < skin(scheme):
+        rho_star = density_at(nbr, x_star, ps.m, scheme.kernel)
+    else:
+        nb2 = attach_kernel(find_neighbours(x_star, scheme.kernel.support), scheme.kernel)
+        rho_star = summation_density(nb2.indptr, nb2.j, nb2.w, ps.m, nb2.w0)
+    state.rho_star = rho_star
+    t2 = clock(); tm["operators"] = t2 - t1
+    # 7. free surface
+    fs = scheme.free_surface.detect(state) & (ps.kind != DUMMY)
+    # 8. source
+    b = scheme.source.source(state)
+    for extra in scheme.extra_sources:
+        b = b + extra.source(state)
+    # 9. PPE
+    solve_mask = (ps.kind != DUMMY) & ~fs
+    A, rows = assemble_ppe(nbr, ps.m, rho_star, ps.dummy_wall, solve_mask, scheme.eta2)
+    t3 = clock(); tm["assembly"] = t3 - t2
+    p_rows, info = scheme.solver.solve(A, -b[rows], ps.p[rows])
+    t4 = clock(); tm["solve"] = t4 - t3
+    p = np.zeros(ps.n)
+    p[rows] = p_rows
+    # 10. dummy pressures
+    p = p[ps.dummy_wall]
+    # 11. correction
+    a_p = pressure_acceleration(nbr.indptr, nbr.j, nbr.gx, nbr.gy, ps.m, rho_star, p, fluid)
+    u_new = u_star + dt * a_p
+    u_new[~fluid] = 0.0
+    # 12. positions
+    ps.x = ps.x + dt * 0.5 * (ps.u + u_new) * fluid[:, None]
+    ps.u = u_new
+    ps.p = p
+    ps.rho = rho_star
+    ps.free_surface = fs
+    tm["operators"] += clock() - t4
+    return StepReport(dt=dt, solve=info, n_unknowns=len(rows), n_free_surface=int(fs.sum()),
+                      timings=tm, state=state)

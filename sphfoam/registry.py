@@ -1,0 +1,176 @@
+"""The plugin registry: one run-time selection table per category.
+
+This is the only global state in sphfoam. :func:`get_registry` builds it once
+per process: the pluggy manager loads every ``sphfoam`` entry point (the
+built-ins included) and calls ``sphfoam_register(registry)`` on each.
+``load_libs`` adds the modules a case names in ``controlDict`` ``libs (...)``.
+
+Environment:
+``SPHFOAM_DISABLE_PLUGIN_AUTOLOAD=1``  load only sphfoam's own entry points.
+``SPHFOAM_TRACE_HOOKS=1``              print every hook call (pluggy tracing).
+"""
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+import sys
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import pluggy
+
+from . import hookspecs
+
+CATEGORIES = (
+    "kernel",
+    "gradientCorrection",
+    "sourceTerm",
+    "freeSurface",
+    "linearSolver",
+    "functionObject",
+    "method",
+)
+BUILTIN_MODULES = (
+    "sphfoam_plugins.kernels",
+    "sphfoam_plugins.gradient_correction",
+    "sphfoam_plugins.source_terms",
+    "sphfoam_plugins.free_surface",
+    "sphfoam_plugins.linear_solvers",
+    "sphfoam_plugins.function_objects",
+    "sphfoam_plugins.methods",
+)
+
+
+class UnknownTypeError(KeyError):
+    def __init__(self, category: str, name: str, valid: list[str]):
+        self.category, self.name, self.valid = category, name, valid
+        super().__init__(
+            f"Unknown {category} type {name!r}. Valid {category} types are: ({' '.join(valid)})"
+        )
+
+    def __str__(self):
+        return self.args[0]
+
+
+@dataclass
+class Entry:
+    cls: type
+    source: str
+
+
+class Registry:
+    def __init__(self):
+        self.tables: dict[str, dict[str, Entry]] = {c: {} for c in CATEGORIES}
+        self._source = "unknown"
+
+    def add(self, cls) -> None:
+        cat = getattr(cls, "category", None)
+        if cat not in self.tables:
+            raise ValueError(f"{cls!r}: category {cat!r} is not one of {CATEGORIES}")
+        name = cls.type_name
+        old = self.tables[cat].get(name)
+        if old is not None and old.cls is not cls:
+            raise ValueError(
+                f"{cat} type {name!r} registered twice ({old.source} and {self._source})"
+            )
+        self.tables[cat][name] = Entry(cls, self._source)
+
+    def names(self, category: str) -> list[str]:
+        return sorted(self.tables[category])
+
+    def get(self, category: str, name: str):
+        try:
+            return self.tables[category][name].cls
+        except KeyError:
+            raise UnknownTypeError(category, name, self.names(category)) from None
+
+    def source(self, category: str, name: str) -> str:
+        return self.tables[category][name].source
+
+
+def _make_manager() -> pluggy.PluginManager:
+    pm = pluggy.PluginManager(hookspecs.PROJECT)
+    pm.add_hookspecs(hookspecs)
+    if os.environ.get("SPHFOAM_TRACE_HOOKS"):
+        pm.trace.root.setwriter(print)
+        pm.enable_tracing()
+    return pm
+
+
+def _dist_label(dist) -> str:
+    return f"{dist.metadata['Name']} {dist.version}"
+
+
+class PluginSystem:
+    """The plugin manager plus the registry it fills."""
+
+    def __init__(self):
+        self.pm = _make_manager()
+        self.registry = Registry()
+        self._loaded: set[int] = set()
+
+    def _register_module(self, module, source: str) -> None:
+        if id(module) in self._loaded:
+            return
+        self._loaded.add(id(module))
+        if self.pm.get_name(module) is None and not self.pm.is_registered(module):
+            self.pm.register(module)
+        impl = getattr(module, "sphfoam_register", None)
+        if impl is not None:
+            self.registry._source = source
+            impl(self.registry)
+            self.registry._source = "unknown"
+        self.pm.check_pending()
+
+    def load_entry_points(self) -> None:
+        only_own = bool(os.environ.get("SPHFOAM_DISABLE_PLUGIN_AUTOLOAD"))
+        seen_builtin = False
+        for ep in metadata.entry_points(group="sphfoam"):
+            dist = ep.dist
+            own = dist is not None and dist.metadata["Name"] == "sphfoam"
+            if only_own and not own:
+                continue
+            seen_builtin |= own
+            self._register_module(ep.load(), _dist_label(dist) if dist else ep.value)
+        if not seen_builtin:  # running from a source tree without `pip install`
+            from . import __version__
+
+            for name in BUILTIN_MODULES:
+                self._register_module(importlib.import_module(name), f"sphfoam {__version__}")
+
+    def load_lib(self, lib: str, case_dir: Path | None = None) -> None:
+        """Import a plugin module named by a case (``libs (mymodule "file.py");``)."""
+        path = Path(lib)
+        if lib.endswith(".py"):
+            if not path.is_absolute() and case_dir is not None:
+                path = Path(case_dir) / path
+            if not path.is_file():
+                raise FileNotFoundError(f"libs: no plugin file {str(path)!r}")
+            modname = f"sphfoam_case_lib_{abs(hash(str(path.resolve())))}"
+            module = sys.modules.get(modname)
+            if module is None:
+                spec = importlib.util.spec_from_file_location(modname, path)
+                module = importlib.util.module_from_spec(spec)
+                sys.modules[modname] = module
+                spec.loader.exec_module(module)
+            self._register_module(module, f"case lib {path.name}")
+        else:
+            self._register_module(importlib.import_module(lib), f"lib {lib}")
+
+
+_SYSTEM: PluginSystem | None = None
+
+
+def get_plugins() -> PluginSystem:
+    global _SYSTEM
+    if _SYSTEM is None:
+        system = PluginSystem()
+        system.load_entry_points()
+        _SYSTEM = system
+    return _SYSTEM
+
+
+def get_registry() -> Registry:
+    return get_plugins().registry

@@ -1,0 +1,323 @@
+"""The time loop: start (fresh or from the latest time directory), advance,
+guard, run function objects, write time directories and the ``.pvd``.
+
+Output layout (OpenFOAM style)::
+
+    case/0/particles.vtu        full state (positions float64, U, p, rho, mass, kind, id, ...)
+    case/0.05/particles.vtu
+    case/particles.pvd          ParaView time series (rewritten atomically)
+    case/postProcessing/<functionObject>/<startTime>/<field>
+
+Each time directory is written to a hidden temporary directory first and renamed
+when complete, so a crash never leaves a half-written one. A failed step (NaN,
+lost particles, density out of range, PPE not converged) stops the run with a
+:class:`~sphfoam.errors.RunFailure`; the last good time directory stays, and the
+offending particles are dumped to ``error_<step>.vtu`` at the case root.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config.case import Case
+from .errors import RunFailure
+from .geometry import build_particles
+from .io.pvd import write_pvd
+from .io.vtu import read_vtu, write_vtu
+from .particles import DUMMY, FLUID, WALL, ParticleSet
+from .projection import Scheme, StepReport, advance
+
+STATE_FILE = "particles.vtu"
+PVD_FILE = "particles.pvd"
+
+
+def time_name(t: float, precision: int = 6) -> str:
+    """OpenFOAM's ``timeFormat general``: like printf %g with ``timePrecision`` digits."""
+    s = f"{t:.{precision}g}"
+    return "0" if s in ("-0", "0") else s
+
+
+def list_time_dirs(case: Path) -> list[tuple[float, Path]]:
+    out = []
+    for d in case.iterdir():
+        if d.is_dir() and (d / STATE_FILE).is_file():
+            try:
+                out.append((float(d.name), d))
+            except ValueError:
+                pass
+    return sorted(out)
+
+
+def scheme_from_case(case: Case) -> Scheme:
+    s = case.setup
+    return Scheme(kernel=case.kernel, correction=case.correction, source=case.source,
+                  extra_sources=case.extra_sources, free_surface=case.free_surface,
+                  solver=case.solver, rho0=s.rho0, nu=s.nu, gravity=np.asarray(s.gravity, float),
+                  d0=s.d0, h=s.h, eta2=case.schemes.etaSqrByHSqr * s.h ** 2,
+                  max_co=case.control.maxCo, adjust_dt=case.control.adjustTimeStep)
+
+
+# ---------------------------------------------------------------- state I/O
+def write_state(path: Path, ps: ParticleSet, t: float, step: int, fields: list[str]) -> None:
+    data = {"U": ps.u, "p": ps.p, "rho": ps.rho, "mass": ps.m, "kind": ps.kind, "id": ps.id,
+            "freeSurface": ps.free_surface}
+    restart = {"U", "p", "mass", "kind", "id"}
+    data = {k: v for k, v in data.items() if k in restart or k in fields}
+    write_vtu(path, ps.x, data, {"TimeValue": float(t), "step": np.int64(step)})
+
+
+def read_state(path: Path) -> tuple[ParticleSet, float, int]:
+    pts, pd, fd = read_vtu(path)
+    n = len(pts)
+    rho = pd["rho"] if "rho" in pd else np.zeros(n)
+    ps = ParticleSet(x=np.ascontiguousarray(pts[:, :2]), u=np.ascontiguousarray(pd["U"][:, :2]),
+                     p=pd["p"].astype(float), rho=rho.astype(float), m=pd["mass"].astype(float),
+                     kind=pd["kind"].astype(np.int64), id=pd["id"].astype(np.int64),
+                     free_surface=pd.get("freeSurface", np.zeros(n, np.uint8)).astype(bool))
+    return ps, float(fd["TimeValue"]), int(fd.get("step", 0))
+
+
+# ---------------------------------------------------------------- run object
+@dataclass
+class Run:
+    """What function objects see (``run.ps``, ``run.t``, ``run.step``, ...)."""
+    case: Case
+    ps: ParticleSet
+    t: float
+    step: int
+    start_time: float
+    report: StepReport | None = None
+    written: list = field(default_factory=list)
+    wall_start: float = field(default_factory=time.perf_counter)
+
+    @property
+    def path(self) -> Path:
+        return self.case.path
+
+    @property
+    def start_name(self) -> str:
+        return time_name(self.start_time, self.case.control.timePrecision)
+
+
+class Log:
+    def __init__(self, stream=None, quiet=False):
+        self.stream = stream or sys.stdout
+        self.quiet = quiet
+
+    def __call__(self, msg: str = "") -> None:
+        if not self.quiet:
+            print(msg, file=self.stream, flush=True)
+
+
+def _domain(case: Case, ps: ParticleSet) -> tuple[float, float, float, float]:
+    g = case.solution.guards.domain
+    if g is not None:
+        return g
+    b = ps.x[ps.kind != FLUID]
+    if len(b) == 0:
+        return (-math.inf, -math.inf, math.inf, math.inf)
+    lo, hi = b.min(axis=0), b.max(axis=0)
+    size = hi - lo
+    d0 = case.setup.d0
+    return (lo[0] - 2 * d0, lo[1] - 2 * d0, hi[0] + 2 * d0, hi[1] + max(size[1], 10 * d0))
+
+
+def _check(case: Case, ps: ParticleSet, rep: StepReport, domain) -> tuple[str, np.ndarray] | None:
+    fluid = ps.kind == FLUID
+    bad = ~np.isfinite(ps.x).all(axis=1) | ~np.isfinite(ps.u).all(axis=1) | ~np.isfinite(ps.p)
+    if bad.any():
+        return f"{int(bad.sum())} particles have NaN/inf position, velocity or pressure", bad
+    g = case.solution.guards
+    if not np.isfinite(rep.solve.residual) or rep.solve.residual > g.abortResidual:
+        return (f"PPE not solved: true residual {rep.solve.residual:.3g} > abortResidual "
+                f"{g.abortResidual:g} after {rep.solve.iterations} iterations ({rep.solve.solver})"), \
+            ps.kind != DUMMY
+    dens = fluid & (ps.rho > g.maxDensityRatio * case.setup.rho0)
+    if dens.any():
+        return (f"{int(dens.sum())} fluid particles with density above {g.maxDensityRatio:g} rho0 "
+                f"(max {ps.rho[dens].max():.6g} kg/m^3)"), dens
+    x0, y0, x1, y1 = domain
+    out = fluid & ((ps.x[:, 0] < x0) | (ps.x[:, 0] > x1) | (ps.x[:, 1] < y0) | (ps.x[:, 1] > y1))
+    if out.any():
+        return f"{int(out.sum())} fluid particles left the domain ({x0:.4g} {y0:.4g}) - ({x1:.4g} {y1:.4g})", out
+    return None
+
+
+class Writer:
+    """Time directories plus the .pvd collection."""
+
+    def __init__(self, case: Case, log: Log):
+        self.case = case
+        self.log = log
+        self.entries = [(t, f"{d.name}/{STATE_FILE}") for t, d in list_time_dirs(case.path)]
+
+    def write(self, run: Run) -> Path:
+        ctl = self.case.control
+        name = time_name(run.t, ctl.timePrecision)
+        final = self.case.path / name
+        tmp = self.case.path / f".{name}.writing"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        write_state(tmp / STATE_FILE, run.ps, run.t, run.step, ctl.writeFields)
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        self.entries = [e for e in self.entries if e[1] != f"{name}/{STATE_FILE}"]
+        self.entries.append((run.t, f"{name}/{STATE_FILE}"))
+        self.entries.sort()
+        write_pvd(self.case.path / PVD_FILE, self.entries)
+        run.written.append(run.t)
+        return final
+
+
+def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
+    ctl = case.control
+    if ctl.startFrom == "latestTime":
+        dirs = list_time_dirs(case.path)
+        if dirs:
+            t_dir, d = dirs[-1]
+            ps, t, step = read_state(d / STATE_FILE)
+            log(f"Restarting from time directory {d.name} (t = {t:.9g} s, step {step})")
+            return ps, t, step
+        log("startFrom latestTime: no time directory yet, starting from the geometry")
+    ps = build_particles(case.particle_dict, case.setup.rho0, case.kernel)
+    return ps, ctl.startTime, 0
+
+
+def next_write_time(case: Case, t: float) -> float:
+    ctl = case.control
+    if ctl.writeControl == "timeStep":
+        return math.inf
+    k = math.floor(t / ctl.writeInterval + 1e-9) + 1
+    return k * ctl.writeInterval
+
+
+def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -> Run:
+    """Run ``case`` to its end time. Raises RunFailure on a blow-up."""
+    log = log or Log()
+    ctl = case.control
+    scheme = scheme_from_case(case)
+    ps, t, step = initial_state(case, log)
+    counts = {k: int((ps.kind == v).sum()) for k, v in (("fluid", FLUID), ("wall", WALL), ("dummy", DUMMY))}
+    log(f"Case {case.path}: method {case.method}; {ps.n} particles "
+        f"({counts['fluid']} fluid, {counts['wall']} wall, {counts['dummy']} dummy), d0 = {case.setup.d0:g} m")
+    log(f"  kernel {case.kernel.type_name}, h = {case.setup.h:g} m; gradientCorrection "
+        f"{case.correction.type_name}; sourceTerm {case.source.type_name}"
+        + "".join(f" + {s.type_name}" for s in case.extra_sources)
+        + f"; freeSurface {case.free_surface.type_name}; PPE solver {case.solver.type_name}")
+    run = Run(case=case, ps=ps, t=t, step=step, start_time=t)
+    writer = Writer(case, log)
+    domain = _domain(case, ps)
+    log("Compiling kernels (first run only; cached afterwards) ...")
+    tc = time.perf_counter()
+    advance(ps.copy(), t, scheme, dt_cap=ctl.deltaT, fixed_dt=None if ctl.adjustTimeStep else ctl.deltaT)
+    log(f"  ready in {time.perf_counter() - tc:.2f} s")
+    if step == 0 and not (case.path / time_name(t, ctl.timePrecision) / STATE_FILE).exists():
+        writer.write(run)
+    for fo in case.function_objects:
+        fo.start(run)
+    t_write = next_write_time(case, t)
+    show_bar = sys.stdout.isatty() if progress is None else progress
+    bar = _progress(show_bar, t, ctl.endTime)
+    eps = 1e-12 * max(1.0, ctl.endTime)
+    run.wall_start = time.perf_counter()
+    try:
+        while t < ctl.endTime - eps:
+            cap = min(ctl.maxDeltaT, ctl.endTime - t, t_write - t)
+            if ctl.adjustTimeStep:
+                cap = min(cap, ctl.maxDeltaT)
+            prev = ps.copy()
+            ts = time.perf_counter()
+            try:
+                rep = advance(ps, t, scheme, dt_cap=cap, fixed_dt=None if ctl.adjustTimeStep else ctl.deltaT)
+            except (ValueError, FloatingPointError, ZeroDivisionError) as e:
+                raise _fail(case, step + 1, t, f"step raised {type(e).__name__}: {e}", prev,
+                            np.ones(ps.n, bool), log) from None
+            wall = time.perf_counter() - ts
+            step += 1
+            t_new = t + rep.dt
+            if abs(t_new - t_write) <= 1e-9 * max(1.0, t_write):
+                t_new = t_write
+            if abs(t_new - ctl.endTime) <= eps:
+                t_new = ctl.endTime
+            problem = _check(case, ps, rep, domain)
+            if problem is None and ctl.adjustTimeStep and rep.dt < ctl.minDeltaT and cap > ctl.minDeltaT:
+                problem = (f"time step {rep.dt:.3g} s fell below minDeltaT {ctl.minDeltaT:g} s",
+                           np.ones(ps.n, bool))
+            if problem is not None:
+                ps_bad = ps
+                run.ps = prev
+                raise _fail(case, step, t_new, problem[0], ps_bad, problem[1], log)
+            t = t_new
+            run.t, run.step, run.report, run.ps = t, step, rep, ps
+            for fo in case.function_objects:
+                fo.execute(run)
+            if step % ctl.logInterval == 0:
+                _log_step(log, run, rep, wall)
+            if ctl.writeControl == "timeStep":
+                if step % int(ctl.writeInterval) == 0:
+                    writer.write(run)
+            elif t >= t_write - 1e-9 * max(1.0, t_write):
+                writer.write(run)
+                t_write = next_write_time(case, t)
+            if bar is not None:
+                bar[0].update(bar[1], completed=t)
+        if not run.written or run.written[-1] != t:
+            writer.write(run)
+    finally:
+        for fo in case.function_objects:
+            fo.end(run)
+        if bar is not None:
+            bar[0].stop()
+    el = time.perf_counter() - run.wall_start
+    log(f"End: t = {t:.6g} s after {step - int(run.start_time == 0 and 0)} steps, "
+        f"wall time {el:.2f} s")
+    return run
+
+
+def _log_step(log: Log, run: Run, rep: StepReport, wall: float) -> None:
+    s = rep.solve
+    tm = rep.timings
+    flag = "" if s.converged else "  NOT CONVERGED"
+    log(f"Time = {run.t:.9g}  deltaT = {rep.dt:.4g}  step {run.step}\n"
+        f"  PPE {s.solver}: iterations {s.iterations}, true residual {s.residual:.3g}, "
+        f"unknowns {rep.n_unknowns}, free surface {rep.n_free_surface}{flag}\n"
+        f"  wall {1e3 * wall:.2f} ms/step (neighbours {1e3 * tm['neighbours']:.2f}, operators "
+        f"{1e3 * tm['operators']:.2f}, assembly {1e3 * tm['assembly']:.2f}, solve {1e3 * tm['solve']:.2f}); "
+        f"ExecutionTime = {time.perf_counter() - run.wall_start:.2f} s")
+
+
+def _fail(case: Case, step: int, t: float, reason: str, ps: ParticleSet, mask: np.ndarray, log: Log) -> RunFailure:
+    dump = case.path / f"error_{step}.vtu"
+    idx = np.flatnonzero(mask)
+    try:
+        x = np.nan_to_num(ps.x[idx], nan=0.0, posinf=0.0, neginf=0.0)
+        write_vtu(dump, x, {"U": ps.u[idx], "p": ps.p[idx], "rho": ps.rho[idx],
+                            "kind": ps.kind[idx], "id": ps.id[idx]},
+                  {"TimeValue": float(t), "step": np.int64(step)})
+        dump_name = str(dump.name)
+    except Exception:  # the dump is best effort; the message matters more
+        dump_name = None
+    err = RunFailure(step, t, reason, dump_name)
+    log(f"\nFATAL: {err}")
+    return err
+
+
+def _progress(show: bool, t0: float, t1: float):
+    if not show:
+        return None
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    prog = Progress(TextColumn("t = {task.completed:.4g} / {task.total:.4g} s"), BarColumn(),
+                    TimeRemainingColumn())
+    prog.start()
+    task = prog.add_task("run", total=t1, completed=t0)
+    return prog, task
