@@ -107,6 +107,9 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     else:
         nb2 = attach_kernel(find_neighbours(x_star, scheme.kernel.support), scheme.kernel)
         rho_star = summation_density(nb2.indptr, nb2.j, nb2.w, ps.m, nb2.w0)
+    # dummies only complete the support: their own sums are truncated, so the
+    # operators see them at the reference density
+    rho_star[ps.kind == DUMMY] = scheme.rho0
     state.rho_star = rho_star
     t2 = clock(); tm["operators"] = t2 - t1
     # 7. free surface

@@ -131,6 +131,7 @@ WallSpec = Annotated[Union[PolylineWall, BoxWall], Field(discriminator="type")]
 
 class ParticleDict(Strict):
     FoamFile: dict | None = None
+    parameters: dict = Field({}, description="free entries for $macros, e.g. parameters { width 1.04; }")
     d0: float = Field(..., gt=0, **_units("m", "initial particle spacing"))
     fluid: dict[str, FluidBox] = Field(..., min_length=1)
     walls: dict[str, WallSpec] = Field({})
