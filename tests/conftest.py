@@ -1,0 +1,44 @@
+"""Shared fixtures: small particle arrangements and case copies."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphfoam.interfaces import SetupContext
+
+ROOT = Path(__file__).resolve().parents[1]
+TUTORIALS = ROOT / "tutorials"
+
+
+def setup_ctx(d0=0.01, h_by_d0=1.2, rho0=1000.0):
+    return SetupContext(d0=d0, h=h_by_d0 * d0, rho0=rho0, nu=1e-6, gravity=(0.0, -9.81))
+
+
+def lattice(n, d0, jitter=0.0, seed=0):
+    g = np.arange(n) * d0
+    X, Y = np.meshgrid(g, g)
+    x = np.c_[X.ravel(), Y.ravel()]
+    if jitter:
+        x = x + np.random.default_rng(seed).uniform(-jitter, jitter, x.shape) * d0
+    return np.ascontiguousarray(x)
+
+
+@pytest.fixture
+def copy_case(tmp_path):
+    """Copy a tutorial (without its run output) into tmp_path."""
+    def _copy(name: str, edits: dict[str, list[tuple[str, str]]] | None = None, dest: str | None = None) -> Path:
+        dst = tmp_path / (dest or name)
+        shutil.copytree(TUTORIALS / name, dst,
+                        ignore=shutil.ignore_patterns("[0-9]*", "postProcessing", "*.pvd", "error_*"))
+        for rel, subs in (edits or {}).items():
+            f = dst / rel
+            text = f.read_text()
+            for old, new in subs:
+                assert old in text, f"{old!r} not in {rel}"
+                text = text.replace(old, new)
+            f.write_text(text)
+        return dst
+    return _copy

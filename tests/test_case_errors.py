@@ -1,0 +1,61 @@
+"""Bad input: one clear error naming the file and the key, exit code 2, nothing written."""
+import pytest
+
+from sphfoam.cli import main
+
+CASES = [
+    # (file, old, new, expected fragments of the message)
+    ("system/controlDict", "endTime         2.0;", "endTime         2.0",
+     ["system/controlDict", "syntax error", "expected ';'"]),
+    ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; sourceTerm { type divergance; }",
+     ["system/sphSchemes", "sourceTerm.type", "Unknown sourceTerm type 'divergance'",
+      "densityInvariant higherOrder sinusoidal"]),
+    ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-XS;",
+     ["system/sphSchemes", "'method'", "CISPH-HS-ASA"]),
+    ("system/controlDict", "maxCo           0.1;", "maxCO           0.1;",
+     ["system/controlDict", "'maxCO'", "unknown key", "maxCo"]),
+    ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; freeSurface { type asa; alfaByD0 1; }",
+     ["system/sphSchemes", "freeSurface.alfaByD0", "unknown key", "alphaByD0"]),
+    ("system/particleDict", "d0      0.04;", "d0      -0.04;",
+     ["system/particleDict", "'d0'", "greater than 0"]),
+    ("system/particleDict", "max ($parameters.width $parameters.depth)", "max (2.5 $parameters.depth)",
+     ["system/particleDict", "fluid.water.max", "outside the walls"]),
+    ("system/sphSolution", "solver      direct;", "solver      pcg;",
+     ["system/sphSolution", "PPE.solver", "amg bicgstab direct"]),
+    ("system/controlDict", "type            probes;", "type            probe;",
+     ["system/controlDict", "functions.probes.type", "Valid functionObject types are: (probes"]),
+]
+
+
+@pytest.mark.parametrize("rel,old,new,fragments", CASES, ids=[c[3][1] for c in CASES])
+def test_bad_input_gives_one_clear_error(copy_case, capsys, rel, old, new, fragments):
+    case = copy_case("hydrostatic", {rel: [(old, new)]})
+    before = sorted(p.name for p in case.iterdir())
+    assert main(["run", str(case)]) == 2
+    err = capsys.readouterr().err
+    for frag in fragments:
+        assert frag in err, (frag, err)
+    assert sorted(p.name for p in case.iterdir()) == before  # nothing written
+    assert main(["check", str(case)]) == 2
+
+
+def test_check_accepts_the_tutorials(capsys):
+    from conftest import TUTORIALS
+
+    for case in sorted(TUTORIALS.iterdir()):
+        if (case / "system" / "controlDict").is_file():
+            assert main(["check", str(case)]) == 0, case
+    assert "OK" in capsys.readouterr().out
+
+
+def test_help_and_plugins_listing(capsys):
+    assert main(["plugins"]) == 0
+    out = capsys.readouterr().out
+    for name in ("cubicSpline", "wendlandC2", "bonetLok", "higherOrder", "asa", "amg", "probes",
+                 "CISPH-HS-ASA"):
+        assert name in out
+    assert "sphfoam 0.1.0" in out
+    assert main(["help", "freeSurface", "asa"]) == 0
+    out = capsys.readouterr().out
+    assert "alphaByD0" in out and "default 1.0" in out
+    assert main(["help", "freeSurface", "nope"]) == 2

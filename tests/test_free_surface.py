@@ -1,0 +1,62 @@
+"""Free-surface detection: Eq. 9 against ASA (Eq. 19) on synthetic arrangements."""
+import numpy as np
+
+from sphfoam.interfaces import StepState
+from sphfoam.neighbours import attach_kernel, find_neighbours
+from sphfoam_plugins.free_surface.asa import AsymmetryDetector
+from sphfoam_plugins.free_surface.density_threshold import DensityThresholdDetector
+from sphfoam_plugins.kernels.cubic_spline import CubicSpline
+
+from conftest import lattice, setup_ctx
+
+D0, RHO0 = 0.01, 1000.0
+
+
+def _state(x, rho):
+    k = CubicSpline(CubicSpline.Settings(), setup_ctx(D0))
+    nbr = attach_kernel(find_neighbours(x, k.support), k)
+    n = len(x)
+    return StepState(t=0, dt=1e-4, x=x, x_star=x, u=np.zeros((n, 2)), u_star=np.zeros((n, 2)),
+                     rho=rho, rho_star=rho, m=np.full(n, RHO0 * D0 ** 2), kind=np.zeros(n, np.int64),
+                     nbr=nbr, rho0=RHO0, d0=D0, h=1.2 * D0)
+
+
+def _detectors():
+    ctx = setup_ctx(D0)
+    return (DensityThresholdDetector(DensityThresholdDetector.Settings(), ctx),
+            AsymmetryDetector(AsymmetryDetector.Settings(), ctx))
+
+
+def test_interior_density_dip_is_not_free_surface_with_asa():
+    x = lattice(15, D0)
+    rho = np.full(len(x), RHO0)
+    centre = 7 * 15 + 7
+    rho[centre] = 0.95 * RHO0  # a density fluctuation inside the fluid
+    eq9, asa = _detectors()
+    st = _state(x, rho)
+    assert eq9.detect(st)[centre]          # Eq. 9 alone: a false free-surface particle
+    assert not asa.detect(st)[centre]      # symmetric neighbours: ASA keeps it in the PPE
+
+
+def test_edge_particle_is_free_surface_with_asa():
+    x = lattice(15, D0)
+    rho = np.full(len(x), RHO0)
+    top_middle = 14 * 15 + 7                # top row of the block: neighbours only below
+    rho[top_middle] = 0.95 * RHO0
+    st = _state(x, rho)
+    eq9, asa = _detectors()
+    assert eq9.detect(st)[top_middle]
+    assert asa.detect(st)[top_middle]
+
+
+def test_asa_flags_everything_below_the_lower_bound_and_nothing_above_beta():
+    x = lattice(15, D0)
+    rho = np.full(len(x), RHO0)
+    centre = 7 * 15 + 7
+    rho[centre] = 0.85 * RHO0              # below 0.9 rho0: free surface regardless of symmetry
+    top = 14 * 15 + 3
+    rho[top] = 0.995 * RHO0                # above beta rho0: never free surface
+    st = _state(x, rho)
+    _, asa = _detectors()
+    fs = asa.detect(st)
+    assert fs[centre] and not fs[top]

@@ -1,0 +1,106 @@
+"""PPE: the Eq. 7 Laplacian, matrix symmetry, and the sign/magnitude agreement
+of the two source terms (Eq. 8 and Eq. 16)."""
+import numpy as np
+
+from sphfoam.interfaces import StepState
+from sphfoam.neighbours import attach_kernel, find_neighbours
+from sphfoam.operators.density import density_at, summation_density
+from sphfoam.operators.laplacian import assemble_ppe, laplacian_of
+from sphfoam_plugins.kernels.cubic_spline import CubicSpline
+from sphfoam_plugins.source_terms.density_invariant import DensityInvariantSource
+from sphfoam_plugins.source_terms.higher_order import HigherOrderSource
+
+from conftest import lattice, setup_ctx
+
+D0, RHO0 = 0.01, 1000.0
+
+
+def _setup(n=25, jitter=0.0, skin=0.0):
+    k = CubicSpline(CubicSpline.Settings(), setup_ctx(D0))
+    x = lattice(n, D0, jitter=jitter, seed=1)
+    nbr = attach_kernel(find_neighbours(x, k.support + skin), k)
+    m = np.full(len(x), RHO0 / (k.evaluate(np.hypot(*np.meshgrid(np.arange(-4, 5) * D0, np.arange(-4, 5) * D0)).ravel())[0].sum()))
+    rho = summation_density(nbr.indptr, nbr.j, nbr.w, m, nbr.w0)
+    return k, x, nbr, m, rho
+
+
+def test_laplacian_of_quadratic_field():
+    k, x, nbr, m, rho = _setup()
+    p = x[:, 0] ** 2 + 2.0 * x[:, 1] ** 2  # lap p = 6
+    lap = laplacian_of(nbr, m, rho, p, eta2=0.01 * (1.2 * D0) ** 2)
+    inner = np.all((x > 3 * D0) & (x < 21 * D0), axis=1)
+    # Eq. 7 is div(1/rho grad p) = lap p / rho for constant rho; the Shao & Lo eta^2 = 0.01 h^2
+    # regularisation biases it by about 1 %, so 2 % is the operator's own accuracy here
+    assert np.allclose(lap[inner] * RHO0, 6.0, rtol=0.02)
+
+
+def test_matrix_is_symmetric_with_equal_masses_and_an_M_matrix():
+    k, x, nbr, m, rho = _setup(jitter=0.15)
+    kind = np.zeros(len(x), np.int64)
+    link = np.arange(len(x))
+    top = x[:, 1] > 22.5 * D0  # Dirichlet rows (a free surface)
+    A, rows = assemble_ppe(nbr, m, rho, link, ~top, eta2=0.01 * (1.2 * D0) ** 2)
+    asym = abs(A - A.T).max()
+    assert asym <= 1e-12 * abs(A).max()
+    assert np.all(A.diagonal() > 0)
+    off = A - __import__("scipy.sparse", fromlist=["diags"]).diags(A.diagonal())
+    assert off.max() <= 0.0
+    assert len(rows) == int((~top).sum())
+
+
+def _sources(strain_rate):
+    """Both sources for the uniform compression u = -strain_rate * (x - xc)."""
+    skin = 0.2 * D0
+    k, x, nbr, m, rho = _setup(skin=skin)
+    xc = x.mean(axis=0)
+    u = -strain_rate * (x - xc)
+    dt = 1e-3
+    x_star = x + dt * u
+    rho_star = density_at(nbr, x_star, m, k)
+    st = StepState(t=0.0, dt=dt, x=x, x_star=x_star, u=np.zeros_like(u), u_star=u, rho=rho,
+                   rho_star=rho_star, m=m, kind=np.zeros(len(x), np.int64), nbr=nbr, rho0=RHO0,
+                   d0=D0, h=1.2 * D0)
+    ctx = setup_ctx(D0)
+    b8 = DensityInvariantSource(DensityInvariantSource.Settings(), ctx).source(st)
+    b16 = HigherOrderSource(HigherOrderSource.Settings(), ctx).source(st)
+    inner = np.all(np.abs(x - xc) < 6 * D0, axis=1)
+    # Eq. 8 compares with rho0; remove the lattice's own small density offset
+    b8_rel = b8 - (RHO0 - rho) / (RHO0 * dt ** 2)
+    return b8_rel[inner], b16[inner], dt
+
+
+def test_eq8_and_eq16_agree_in_sign_and_magnitude_under_compression():
+    b8, b16, dt = _sources(strain_rate=1e-2)
+    # compression: both right-hand sides are negative, i.e. positive pressure
+    assert np.all(b8 < 0) and np.all(b16 < 0)
+    # the continuum value: div u = -2 eps, b = div(u*)/dt = -2 eps/dt
+    assert np.allclose(b16, -2e-2 / dt, rtol=0.01)
+    # a small uniform compression: Eq. 8 = Eq. 16 to first order in eps dt
+    assert np.allclose(b8, b16, rtol=1e-3)
+
+
+def test_expansion_gives_negative_pressure_source_sign_flips():
+    b8, b16, _ = _sources(strain_rate=-1e-2)
+    assert np.all(b8 > 0) and np.all(b16 > 0)
+
+
+def test_compressed_block_gets_positive_pressure():
+    """End to end through the solver: compression -> p > 0 inside, with either source."""
+    from sphfoam_plugins.linear_solvers.direct import DirectSolver
+
+    skin = 0.2 * D0
+    k, x, nbr, m, rho = _setup(skin=skin)
+    xc = x.mean(axis=0)
+    edge = np.any((x < 1.5 * D0) | (x > 22.5 * D0), axis=1)  # Dirichlet frame
+    A, rows = assemble_ppe(nbr, m, rho, np.arange(len(x)), ~edge, eta2=0.01 * (1.2 * D0) ** 2)
+    solver = DirectSolver(DirectSolver.Settings(), setup_ctx(D0))
+    u = -1e-2 * (x - xc)
+    st = StepState(t=0, dt=1e-3, x=x, x_star=x + 1e-3 * u, u=0 * u, u_star=u, rho=rho,
+                   rho_star=density_at(nbr, x + 1e-3 * u, m, k), m=m, kind=np.zeros(len(x), np.int64),
+                   nbr=nbr, rho0=RHO0, d0=D0, h=1.2 * D0)
+    st.rho_star = st.rho_star - rho + RHO0  # remove the lattice offset for Eq. 8
+    for src in (DensityInvariantSource, HigherOrderSource):
+        b = src(src.Settings(), setup_ctx(D0)).source(st)
+        p, info = solver.solve(A, -b[rows], np.zeros(len(rows)))
+        assert info.converged
+        assert p.min() > 0, src.__name__

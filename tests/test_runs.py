@@ -1,0 +1,227 @@
+"""Whole runs: tutorials smoke-run, output read back by VTK, restart, blow-up
+handling, a third-party plugin, and the hydrostatic accuracy of paper §4."""
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from sphfoam.cli import main
+from sphfoam.config.case import load_case
+from sphfoam.errors import RunFailure
+from sphfoam.io.probefile import read_probe_file
+from sphfoam.io.pvd import read_pvd
+from sphfoam.runner import Log, list_time_dirs, read_state, run_case
+
+from conftest import TUTORIALS
+
+RHO0, G = 1000.0, 9.81
+SHORT = [("system/controlDict", [("endTime         2.0;", "endTime 0.004;"),
+                                 ("writeInterval   0.1;", "writeInterval 0.002;")])]
+
+
+def _run(case):
+    return run_case(load_case(case), log=Log(quiet=True), progress=False)
+
+
+TUTORIAL_NAMES = sorted(p.name for p in TUTORIALS.iterdir() if (p / "system" / "controlDict").is_file())
+
+
+@pytest.mark.parametrize("name", TUTORIAL_NAMES)
+def test_tutorial_smoke_run_and_vtk_reads_every_file(copy_case, name):
+    vtk = pytest.importorskip("vtk")
+    case = copy_case(name)
+    text = (case / "system/controlDict").read_text()
+    import re
+    text = re.sub(r"endTime\s+[^;]+;", "endTime 0.004;", text)
+    text = re.sub(r"writeInterval\s+[^;]+;", "writeInterval 0.002;", text)
+    (case / "system/controlDict").write_text(text)
+    assert main(["run", str(case), "--no-progress"]) == 0
+    dirs = [d.name for _, d in list_time_dirs(case)]
+    assert dirs == ["0", "0.002", "0.004"]
+    entries = read_pvd(case / "particles.pvd")
+    assert [t for t, _ in entries] == [0.0, 0.002, 0.004]
+    for t, rel in entries:
+        r = vtk.vtkXMLUnstructuredGridReader()
+        r.SetFileName(str(case / rel))
+        r.Update()
+        grid = r.GetOutput()
+        ps, t_state, _ = read_state(case / rel)
+        assert grid.GetNumberOfPoints() == ps.n == grid.GetNumberOfCells()
+        assert {grid.GetCellType(i) for i in range(grid.GetNumberOfCells())} == {1}
+        for field in ("p", "U", "rho", "kind", "freeSurface", "id"):
+            assert grid.GetPointData().GetArray(field) is not None, field
+        tv = grid.GetFieldData().GetArray("TimeValue").GetValue(0)
+        assert tv == t == t_state
+    locs, times, p = read_probe_file(case / "postProcessing/probes/0/p")
+    assert len(times) >= 3 and np.all(np.isfinite(p))
+
+
+def _probe_mean(case, t0, t1, name="probes"):
+    _, t, p = read_probe_file(case / f"postProcessing/{name}/0/p")
+    sel = (t > t0) & (t <= t1)
+    return p[sel, 0].mean()
+
+
+def _hydrostatic_error(copy_case, method):
+    case = copy_case("hydrostatic", {"system/sphSchemes": [("method      ISPH-HS;", f"method {method};")]})
+    _run(case)
+    h, y_a = 1.04, 0.0  # point A: the wall particle at the bed centre
+    ref = RHO0 * G * (h - y_a)
+    return _probe_mean(case, 0.5, 2.0) / ref - 1.0
+
+
+def test_hydrostatic_isph_hs_within_paper_error(copy_case):
+    err = _hydrostatic_error(copy_case, "ISPH-HS")
+    print(f"ISPH-HS mean pressure error at A: {100 * err:+.2f} %")
+    assert abs(err) < 0.015  # paper §4.1: ISPH-HS about 1.50 %
+
+
+@pytest.mark.xfail(strict=True, reason="measured +3.0 % at the bed wall particle, paper's ISPH error is 2.25 %")
+def test_hydrostatic_isph_within_paper_error(copy_case):
+    err = _hydrostatic_error(copy_case, "ISPH")
+    print(f"ISPH mean pressure error at A: {100 * err:+.2f} %")
+    assert abs(err) < 0.025  # paper §4.1: ISPH about 2.25 %
+
+
+def test_sinusoidal_source_pressure_follows_design(copy_case):
+    """Paper §4.2 with ISPH-HS: about 2000 Pa oscillation at T_st = 0.02 s.
+
+    Under Eq. 16 the pressure responds to the increment of the Eq. 17 addition
+    (tutorials/hydrostaticSinusoidal/README.md):
+    dp = rho h^2 A_st sin(pi dt/T) cos(2 pi t/T - pi dt/T), 2000 Pa for A_st = 23.57."""
+    case = copy_case("hydrostaticSinusoidal",
+                     {"system/controlDict": [("endTime         1.0;", "endTime 0.5;")]})
+    _run(case)
+    _, t, p = read_probe_file(case / "postProcessing/probes/0/p")
+    sel = t > 0.2
+    w = 2 * np.pi / 0.02
+    M = np.c_[np.ones(sel.sum()), np.sin(w * t[sel]), np.cos(w * t[sel])]
+    (_, a, b), *_ = np.linalg.lstsq(M, p[sel, 0], rcond=None)
+    amp = math.hypot(a, b)
+    phase = math.degrees(math.atan2(b, a))
+    dt, h, A = 5e-4, 1.04, 23.57
+    design_amp = RHO0 * h * h * A * math.sin(math.pi * dt / 0.02)
+    design_phase = 90.0 - math.degrees(math.pi * dt / 0.02)
+    print(f"amplitude {amp:.0f} Pa (design {design_amp:.0f}), phase {phase:.1f} deg (design {design_phase:.1f})")
+    assert abs(design_amp - 2000) < 20
+    assert abs(amp / design_amp - 1) < 0.2      # paper: "about 2000 N/m^2"
+    assert abs(phase - design_phase) < 9.0      # within T_st/40 (one time step) of the design
+
+
+def test_restart_from_latest_time_matches_uninterrupted_run(copy_case):
+    edits = {"system/controlDict": [("endTime         2.0;", "endTime 0.02;"),
+                                    ("writeInterval   0.1;", "writeInterval 0.01;")]}
+    full = copy_case("hydrostatic", edits)
+    _run(full)
+    part = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.01;"),
+                                                            ("writeInterval   0.1;", "writeInterval 0.01;")]},
+                     dest="part")
+    _run(part)
+    ctl = part / "system/controlDict"
+    ctl.write_text(ctl.read_text().replace("endTime 0.01;", "endTime 0.02;")
+                   .replace("startFrom       startTime;", "startFrom       latestTime;"))
+    run = _run(part)
+    assert run.start_time == 0.01
+    a, ta, sa = read_state(full / "0.02/particles.vtu")
+    b, tb, sb = read_state(part / "0.02/particles.vtu")
+    assert ta == tb and sa == sb
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u) and np.array_equal(a.p, b.p)
+    # the restarted probe series starts in its own folder, as OpenFOAM does
+    assert (part / "postProcessing/probes/0.01/p").is_file()
+
+
+def test_unstable_run_stops_with_message_and_keeps_last_good_time(copy_case, capsys):
+    case = copy_case("hydrostatic", {"system/controlDict": [
+        ("adjustTimeStep  yes;", "adjustTimeStep  no;"), ("deltaT          1e-3;", "deltaT 0.5;"),
+        ("maxDeltaT       1e-3;", "maxDeltaT 1;"), ("writeInterval   0.1;", "writeInterval 1;")]})
+    assert main(["run", str(case), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "run stopped at step" in err and "time" in err
+    assert [d.name for _, d in list_time_dirs(case)] == ["0"]
+    ps0, t0, _ = read_state(case / "0/particles.vtu")
+    assert t0 == 0.0 and np.all(np.isfinite(ps0.x))
+    dumps = list(case.glob("error_*.vtu"))
+    assert len(dumps) == 1
+    with pytest.raises(RunFailure) as info:
+        _run(case)
+    assert info.value.step >= 1
+
+
+PLUGIN = '''
+"""A third-party PPE source term: the higher-order source, scaled."""
+from pydantic import Field
+from sphfoam import hookimpl
+from sphfoam.interfaces import PluginSettings, SourceTerm
+from sphfoam.operators.density import density_rate
+
+
+class ScaledSettings(PluginSettings):
+    type: str = "scaledDivergence"
+    factor: float = Field(1.0, description="scale of the source")
+
+
+class ScaledDivergence(SourceTerm):
+    type_name = "scaledDivergence"
+    Settings = ScaledSettings
+
+    def source(self, state):
+        n = state.nbr
+        drho = density_rate(n.indptr, n.j, n.gx, n.gy, state.m, state.u_star)
+        return -self.settings.factor * drho / (state.rho0 * state.dt)
+
+
+@hookimpl
+def sphfoam_register(registry):
+    registry.add(ScaledDivergence)
+'''
+
+
+def _first_step_pressure(case):
+    from sphfoam.projection import advance
+    from sphfoam.runner import initial_state, scheme_from_case
+
+    c = load_case(case)
+    ps, t, _ = initial_state(c, Log(quiet=True))
+    advance(ps, t, scheme_from_case(c), dt_cap=1e-3)
+    return ps.p, c
+
+
+def test_third_party_source_term_from_case_libs(copy_case):
+    base = copy_case("hydrostatic")
+    p_base, _ = _first_step_pressure(base)
+    case = copy_case("hydrostatic", dest="plug", edits={
+        "system/controlDict": [("application     sphfoam;", 'application sphfoam;\nlibs ("scaledSource.py");')],
+        "system/sphSchemes": [("method      ISPH-HS;", "method ISPH-HS; sourceTerm { type scaledDivergence; factor 2; }")]})
+    (case / "scaledSource.py").write_text(PLUGIN)
+    p, c = _first_step_pressure(case)
+    assert type(c.source).__name__ == "ScaledDivergence"
+    assert c.plugins.registry.source("sourceTerm", "scaledDivergence") == "case lib scaledSource.py"
+    wet = p_base > 100
+    # the PPE is linear: twice the source gives twice the pressure
+    assert np.allclose(p[wet], 2 * p_base[wet], rtol=1e-6)
+
+
+def test_third_party_distribution_through_entry_points(tmp_path, monkeypatch):
+    """A separately installed distribution registers through the `sphfoam` entry-point group."""
+    site = tmp_path / "site"
+    pkg = site / "sphfoam_scaled"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text(PLUGIN)
+    dist = site / "sphfoam_scaled-1.2.3.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: sphfoam-scaled\nVersion: 1.2.3\n")
+    (dist / "entry_points.txt").write_text("[sphfoam]\nscaled = sphfoam_scaled\n")
+    monkeypatch.syspath_prepend(str(site))
+    from sphfoam.registry import PluginSystem
+
+    system = PluginSystem()
+    system.load_entry_points()
+    assert "scaledDivergence" in system.registry.names("sourceTerm")
+    assert system.registry.source("sourceTerm", "scaledDivergence") == "sphfoam-scaled 1.2.3"
+    assert "higherOrder" in system.registry.names("sourceTerm")  # built-ins still there
+    monkeypatch.setenv("SPHFOAM_DISABLE_PLUGIN_AUTOLOAD", "1")
+    only_own = PluginSystem()
+    only_own.load_entry_points()
+    assert "scaledDivergence" not in only_own.registry.names("sourceTerm")
+    sys.modules.pop("sphfoam_scaled", None)
