@@ -15,6 +15,7 @@ Khayyer et al. 2009, Table 3).
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import os
 import platform
 import statistics
@@ -64,6 +65,17 @@ def cache_files() -> int:
     return sum(1 for r in roots for _ in r.rglob("*.nbi"))
 
 
+def cpu_seconds() -> tuple[float, float]:
+    """(CPU seconds used by the whole machine, by this process) so far; Linux only."""
+    own = sum(os.times()[:2])
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+        return (sum(v[:8]) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK"), own  # all but idle, iowait
+    except (OSError, ValueError):
+        return float("nan"), own
+
+
 def bench_size(label: str, solver: str, steps: int) -> dict:
     from sphfoam.config.case import load_case
     from sphfoam.geometry import build_particles
@@ -85,8 +97,12 @@ def bench_size(label: str, solver: str, steps: int) -> dict:
         t += rep.dt
         if k == 0:
             first = wall
+        if k == WARMUP - 1:
+            c0, w0 = cpu_seconds(), time.perf_counter()
         if k >= WARMUP:
             rows.append((wall, rep))
+    c1, w1 = cpu_seconds(), time.perf_counter()
+    other = 100 * ((c1[0] - c0[0]) - (c1[1] - c0[1])) / ((w1 - w0) * (os.cpu_count() or 1))
     med = lambda f: statistics.median(f(w, r) for w, r in rows)  # noqa: E731
     return {
         "label": label, "d0": SIZES[label], "n": ps.n, "fluid": int((ps.kind == FLUID).sum()),
@@ -96,7 +112,7 @@ def bench_size(label: str, solver: str, steps: int) -> dict:
            for k in ("neighbours", "operators", "assembly", "solve")},
         "iters": med(lambda w, r: r.solve.iterations),
         "res": max(r.solve.residual for _, r in rows),
-        "unknowns": rows[-1][1].n_unknowns,
+        "unknowns": rows[-1][1].n_unknowns, "other": max(other, 0.0),
     }
 
 
@@ -105,9 +121,8 @@ def machine_info() -> list[str]:
     import numpy
     import scipy
     try:
-        import pyamg
-        amg = pyamg.__version__
-    except ImportError:
+        amg = importlib.metadata.version("pyamg")
+    except importlib.metadata.PackageNotFoundError:
         amg = "not installed"
     try:
         layer = numba.threading_layer()
@@ -117,7 +132,8 @@ def machine_info() -> list[str]:
             f"CPU: {platform.processor() or platform.machine()}, os.cpu_count() = {os.cpu_count()}, "
             f"usable = {len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else '?'}",
             f"numba {numba.__version__}: threads {numba.get_num_threads()}, threading layer {layer}",
-            f"numpy {numpy.__version__}, scipy {scipy.__version__}, pyamg {amg}",
+            f"numpy {numpy.__version__}, scipy {scipy.__version__}, pyamg {amg}; OPENBLAS_NUM_THREADS="
+            f"{os.environ.get('OPENBLAS_NUM_THREADS', '(unset)')}",
             "load average (1, 5, 15 min) at the end: %.2f %.2f %.2f" % os.getloadavg()]
 
 
@@ -129,9 +145,13 @@ def main(argv=None) -> int:
     ap.add_argument("--cold", action="store_true",
                     help="compile into a fresh NUMBA_CACHE_DIR (a true cold first step); "
                          "the package's own cache is left alone")
+    ap.add_argument("--blas-threads", type=int, metavar="N",
+                    help="set OPENBLAS_NUM_THREADS/MKL_NUM_THREADS=N (default: BLAS's own choice)")
     a = ap.parse_args(argv)
     if a.cold:  # must be set before numba is imported
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_numba_cache_")
+    if a.blas_threads:  # likewise before numpy
+        os.environ["OPENBLAS_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = str(a.blas_threads)
     sizes = a.sizes
     if a.solver == "direct":
         sizes = [s for s in sizes if s != "85k"]
@@ -153,26 +173,27 @@ def main(argv=None) -> int:
               f"(t = {r['t_end']:.2g} s)", flush=True)
     print()
     hdr = ("particles", "fluid", "steps", "ms/step", "neighbours", "operators", "assembly", "solve",
-           "PPE iters", "residual")
+           "PPE iters", "residual", "other CPU")
     print("  ".join(f"{h:>10}" for h in hdr))
     for r in results:
         vals = (r["n"], r["fluid"], r["steps"], f"{r['ms']:.1f}", f"{r['neighbours']:.1f}",
                 f"{r['operators']:.1f}", f"{r['assembly']:.1f}", f"{r['solve']:.1f}",
-                f"{r['iters']:g}", f"{r['res']:.1e}")
+                f"{r['iters']:g}", f"{r['res']:.1e}", f"{r['other']:.0f}%")
         print("  ".join(f"{v:>10}" for v in vals))
     print("(times in ms, medians over the timed steps, each column separately; residual = the "
-          "largest true relative PPE residual)")
+          "largest true relative PPE residual;\n other CPU = share of all CPUs used by other "
+          "processes during the timed steps: above a few % the times are not trustworthy)")
     print("\nKhayyer et al. (2009) Table 3, CISPH-HS-ASA, Core2Duo 2.4 GHz:")
     print("  particles  s/step  |  ours at that N (linear interp.)  paper/ours")
     import numpy as np
     ns = [r["n"] for r in results]
     ms = [r["ms"] for r in results]
     for n, s in PAPER:
-        ours = float(np.interp(n, ns, ms)) if len(ns) > 1 and ns[0] <= n <= ns[-1] else None
+        inside = len(ns) > 1 and 0.9 * ns[0] <= n <= 1.1 * ns[-1]  # clamped at the ends
+        ours = float(np.interp(n, ns, ms)) if inside else None
         tail = f"{ours:10.1f} ms                {1e3 * s / ours:8.2f}" if ours else "         -"
         print(f"  {n:9d}  {s:6.3f}  |  {tail}")
-    print()
-    print("\n".join(machine_info()))
+    print("\n" + "\n".join(machine_info()))
     return 0
 
 

@@ -193,11 +193,14 @@ def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
 
 
 def next_write_time(case: Case, t: float) -> float:
+    """The next time a time directory is due (writeInterval or writeTimes)."""
     ctl = case.control
+    extra = [w for w in ctl.writeTimes if w > t * (1 + 1e-12) + 1e-15]
+    nxt = min(extra) if extra else math.inf
     if ctl.writeControl == "timeStep":
-        return math.inf
+        return nxt
     k = math.floor(t / ctl.writeInterval + 1e-9) + 1
-    return k * ctl.writeInterval
+    return min(k * ctl.writeInterval, nxt)
 
 
 def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -> Run:
@@ -262,11 +265,11 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
                 fo.execute(run)
             if step % ctl.logInterval == 0:
                 _log_step(log, run, rep, wall)
-            if ctl.writeControl == "timeStep":
-                if step % int(ctl.writeInterval) == 0:
-                    writer.write(run)
-            elif t >= t_write - 1e-9 * max(1.0, t_write):
+            due_step = ctl.writeControl == "timeStep" and step % int(ctl.writeInterval) == 0
+            due_time = t >= t_write - 1e-9 * max(1.0, t_write)
+            if due_step or due_time:
                 writer.write(run)
+            if due_time:
                 t_write = next_write_time(case, t)
             if bar is not None:
                 bar[0].update(bar[1], completed=t)

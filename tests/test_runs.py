@@ -53,8 +53,11 @@ def test_tutorial_smoke_run_and_vtk_reads_every_file(copy_case, name):
             assert grid.GetPointData().GetArray(field) is not None, field
         tv = grid.GetFieldData().GetArray("TimeValue").GetValue(0)
         assert tv == t == t_state
-    locs, times, p = read_probe_file(case / "postProcessing/probes/0/p")
-    assert len(times) >= 3 and np.all(np.isfinite(p))
+    probe_files = sorted(case.glob("postProcessing/*/0/p"))
+    assert probe_files
+    for f in probe_files:
+        locs, times, p = read_probe_file(f)
+        assert len(times) >= 3 and np.all(np.isfinite(p))
 
 
 def _probe_mean(case, t0, t1, name="probes"):

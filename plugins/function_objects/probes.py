@@ -6,6 +6,9 @@ Two sampling modes:
 ``wallParticle``  the value of the wall particle nearest each location, as the
                   paper's sensors read it (free-surface-flagged wall particles
                   read p = 0: the "false zero-pressure points").
+``fluidNeighbours`` (a field) counts the fluid particles within the kernel
+support of each location, so a reader can tell a dry sensor from a false zero.
+
 ``interpolated``  a Shepard (kernel-normalised) interpolation over the fluid
                   particles within the kernel support of the location; place
                   the point about one d0 inside the fluid. Reads 0 when dry.
@@ -25,7 +28,8 @@ from sphfoam.particles import FLUID, WALL
 
 class ProbesSettings(PluginSettings):
     type: str = "probes"
-    fields: list[Literal["p", "rho", "U"]] = Field(["p"], description="sampled fields")
+    fields: list[Literal["p", "rho", "U", "fluidNeighbours"]] = Field(
+        ["p"], description="sampled fields; fluidNeighbours = fluid particles within the kernel support (wetness)")
     probeLocations: list[tuple[float, float]] = Field(..., min_length=1, json_schema_extra={"units": "m"},
                                                       description="((x y [z]) ...)")
     mode: Literal["wallParticle", "interpolated"] = Field("wallParticle", description="sampling rule")
@@ -81,6 +85,12 @@ class Probes(FunctionObject):
 
     def values(self, run, name):
         ps = run.ps
+        if name == "fluidNeighbours":
+            xf = ps.x[ps.kind == FLUID]
+            if len(xf) == 0:
+                return np.zeros(len(self.locations))
+            hits = cKDTree(xf).query_ball_point(self.locations, run.case.kernel.support)
+            return np.array([len(h) for h in hits], dtype=float)
         arr = {"p": ps.p, "rho": ps.rho, "U": ps.u}[name]
         if self.settings.mode == "wallParticle":
             return arr[self.index]

@@ -50,6 +50,7 @@ class ControlDict(Strict):
     minDeltaT: float = Field(1e-9, gt=0, **_units("s", "a time step below this stops the run"))
     writeControl: Literal["adjustableRunTime", "runTime", "timeStep"] = "adjustableRunTime"
     writeInterval: float = Field(..., gt=0, **_units("s or steps", "output interval"))
+    writeTimes: list[float] = Field([], **_units("s", "extra write times (snapshots), besides writeInterval"))
     writeFormat: Literal["binary"] = "binary"
     timeFormat: Literal["general"] = "general"
     timePrecision: int = Field(6, ge=1, le=17, description="significant digits of time directory names")

@@ -1,0 +1,53 @@
+"""Extent of the fluid: the largest x and y of any fluid particle, every step
+(the dam-break surge front and the run-up height), written like a probe file
+with one column per quantity: ``postProcessing/<name>/<startTime>/extent``."""
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from sphfoam.interfaces import FunctionObject, PluginSettings
+from sphfoam.io.probefile import ProbeFileWriter
+from sphfoam.particles import FLUID
+
+
+class FluidExtentSettings(PluginSettings):
+    type: str = "fluidExtent"
+    minNeighbours: int = Field(3, ge=0, description="ignore fluid particles with fewer fluid neighbours "
+                               "(isolated droplets) when taking the extent")
+    writeControl: Literal["timeStep"] = "timeStep"
+    writeInterval: int = Field(1, ge=1, description="steps")
+
+
+class FluidExtent(FunctionObject):
+    type_name = "fluidExtent"
+    summary = "max x and max y of the fluid (surge front, run-up) per step"
+    Settings = FluidExtentSettings
+
+    def start(self, run):
+        folder = run.path / "postProcessing" / self.name / run.start_name
+        # two pseudo-probes: column 0 = front x_max, column 1 = top y_max
+        self.writer = ProbeFileWriter(folder / "extent", np.zeros((2, 2)))
+        self.execute(run, force=True)
+
+    def execute(self, run, force=False):
+        if not force and run.step % self.settings.writeInterval:
+            return
+        ps = run.ps
+        x = ps.x[ps.kind == FLUID]
+        if self.settings.minNeighbours and run.report is not None:
+            nbr = run.report.state.nbr
+            fluid = ps.kind == FLUID
+            i = nbr.row_of_pairs()
+            inside = nbr.w > 0
+            cnt = np.bincount(i[inside & fluid[nbr.j]], minlength=ps.n)
+            x = ps.x[fluid & (cnt >= self.settings.minNeighbours)]
+        if len(x) == 0:
+            return
+        self.writer.write(run.t, np.array([x[:, 0].max(), x[:, 1].max()]))
+
+    def end(self, run):
+        if hasattr(self, "writer"):
+            self.writer.close()
