@@ -26,7 +26,6 @@ from pathlib import Path
 
 # label -> d0 [m]; the geometry is snapped to whole multiples of d0
 SIZES = {"2.5k": 0.0068, "5.5k": 0.0044, "21k": 0.0021, "85k": 0.00102}
-DIRECT_MAX = 25_000  # sparse LU beyond ~21k particles is slow and memory hungry
 WARMUP = 3
 DT_CAP = 1e-4
 # Khayyer, Gotoh & Shao (2009), Table 3: CISPH-HS-ASA, CPU s/step on a Core2Duo 2.4 GHz
@@ -112,8 +111,16 @@ def bench_size(label: str, solver: str, steps: int) -> dict:
            for k in ("neighbours", "operators", "assembly", "solve")},
         "iters": med(lambda w, r: r.solve.iterations),
         "res": max(r.solve.residual for _, r in rows),
-        "unknowns": rows[-1][1].n_unknowns, "other": max(other, 0.0),
+        "other": max(other, 0.0),
     }
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or platform.machine()
 
 
 def machine_info() -> list[str]:
@@ -129,7 +136,7 @@ def machine_info() -> list[str]:
     except ValueError:
         layer = "(none initialised)"
     return [f"python {platform.python_version()} on {platform.platform()}",
-            f"CPU: {platform.processor() or platform.machine()}, os.cpu_count() = {os.cpu_count()}, "
+            f"CPU: {cpu_model()}, os.cpu_count() = {os.cpu_count()}, "
             f"usable = {len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else '?'}",
             f"numba {numba.__version__}: threads {numba.get_num_threads()}, threading layer {layer}",
             f"numpy {numpy.__version__}, scipy {scipy.__version__}, pyamg {amg}; OPENBLAS_NUM_THREADS="
@@ -152,10 +159,10 @@ def main(argv=None) -> int:
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_numba_cache_")
     if a.blas_threads:  # likewise before numpy
         os.environ["OPENBLAS_NUM_THREADS"] = os.environ["MKL_NUM_THREADS"] = str(a.blas_threads)
-    sizes = a.sizes
+    a.steps, sizes = max(a.steps, 1), sorted(set(a.sizes), key=lambda s: -SIZES[s])
     if a.solver == "direct":
         sizes = [s for s in sizes if s != "85k"]
-        if len(sizes) < len(a.sizes):
+        if "85k" in a.sizes:
             print("note: --solver direct skips 85k (sparse LU is for <= 21k particles)")
     nbi = cache_files()
     print("load average (1, 5, 15 min) at the start: %.2f %.2f %.2f" % os.getloadavg())

@@ -12,7 +12,9 @@ place the call order is written down:
  9. PPE          assemble div(1/rho* grad p) = b with the Eq. 7 Laplacian; solve
 10. dummies      p_dummy = p of the nearest wall particle
 11. correction   u^{n+1} = u* - dt (1/rho* grad p)                          (Eq. 4)
-12. positions    r^{n+1} = r^n + dt (u^n + u^{n+1}) / 2      (Shao & Lo 2003)
+12. collision    (optional, off by default) remove the approach velocity of pairs
+                closer than distanceByD0 d0 (Koshizuka & Oka 1996)
+13. positions    r^{n+1} = r^n + dt (u^n + u^{n+1}) / 2      (Shao & Lo 2003)
 
 Geometry (r_ij, grad W_ij) is taken at r^n for every operator; only rho* uses r*.
 """
@@ -25,6 +27,7 @@ import numpy as np
 
 from .interfaces import SolveInfo, StepState
 from .neighbours import attach_kernel, find_neighbours
+from .operators.collision import collision_velocity
 from .operators.density import density_at, summation_density
 from .operators.laplacian import assemble_ppe
 from .operators.pressure_gradient import pressure_acceleration
@@ -50,6 +53,9 @@ class Scheme:
     eta2: float
     max_co: float
     adjust_dt: bool = True
+    collision_distance: float = 0.0   # 0: off
+    wall_collision_distance: float = 0.0
+    restitution: float = 0.2
 
 
 @dataclass
@@ -132,7 +138,12 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     a_p = pressure_acceleration(nbr.indptr, nbr.j, nbr.gx, nbr.gy, ps.m, rho_star, p, fluid)
     u_new = u_star + dt * a_p
     u_new[~fluid] = 0.0
-    # 12. positions
+    # 12. collision (optional)
+    if scheme.collision_distance > 0.0:
+        u_new += collision_velocity(nbr.indptr, nbr.j, ps.x, u_new, fluid,
+                                    scheme.collision_distance, scheme.wall_collision_distance,
+                                    scheme.restitution)
+    # 13. positions
     ps.x = ps.x + dt * 0.5 * (ps.u + u_new) * fluid[:, None]
     ps.u = u_new
     ps.p = p

@@ -61,7 +61,11 @@ def scheme_from_case(case: Case) -> Scheme:
                   extra_sources=case.extra_sources, free_surface=case.free_surface,
                   solver=case.solver, rho0=s.rho0, nu=s.nu, gravity=np.asarray(s.gravity, float),
                   d0=s.d0, h=s.h, eta2=case.schemes.etaSqrByHSqr * s.h ** 2,
-                  max_co=case.control.maxCo, adjust_dt=case.control.adjustTimeStep)
+                  max_co=case.control.maxCo, adjust_dt=case.control.adjustTimeStep,
+                  collision_distance=(case.schemes.collision.distanceByD0 * s.d0
+                                      if case.schemes.collision.enabled else 0.0),
+                  wall_collision_distance=case.schemes.collision.wallDistanceByD0 * s.d0,
+                  restitution=case.schemes.collision.restitution)
 
 
 # ---------------------------------------------------------------- state I/O

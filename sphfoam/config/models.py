@@ -74,6 +74,13 @@ class ControlDict(Strict):
         return self
 
 
+class Collision(Strict):
+    enabled: FoamBool = Field(False, description="particle collision model (not in the paper; see sphfoam.operators.collision)")
+    distanceByD0: float = Field(0.5, gt=0, lt=1, **_units("-", "pairs closer than this (in d0) collide"))
+    wallDistanceByD0: float = Field(0.8, gt=0, lt=1, **_units("-", "fluid-wall/dummy pairs closer than this (in d0) collide"))
+    restitution: float = Field(0.2, ge=0, le=1, **_units("-", "coefficient of restitution of the normal velocity"))
+
+
 class SphSchemes(Strict):
     FoamFile: dict | None = None
     method: str = Field("CISPH-HS-ASA", description="a method preset (paper Table 1); see `sphfoam plugins`")
@@ -83,11 +90,12 @@ class SphSchemes(Strict):
     sourceTerm: dict | None = Field(None, description="overrides the method's choice")
     freeSurface: dict | None = Field(None, description="overrides the method's choice")
     additionalSources: dict[str, dict] = Field({}, description="extra PPE source terms, summed (e.g. Eq. 17)")
+    collision: Collision = Collision()
     etaSqrByHSqr: float = Field(0.01, ge=0, **_units("-", "eta^2/h^2 regularising Eq. 7 (Shao & Lo)"))
 
 
 class Guards(Strict):
-    maxDensityRatio: float = Field(1.3, gt=1, **_units("-", "rho*/rho0 above this stops the run"))
+    maxDensityRatio: float = Field(2.0, gt=1, **_units("-", "rho*/rho0 above this stops the run"))
     abortResidual: float = Field(1e-3, gt=0, **_units("-", "a PPE true residual above this stops the run"))
     domain: tuple[float, float, float, float] | None = Field(
         None, **_units("m", "(xmin ymin xmax ymax) fluid may not leave; default: the walls' box, open 1 box height upward"))

@@ -1,0 +1,1 @@
+"""Post-processing helpers for the validation studies (peaks, false zeros, snapshots)."""

@@ -1,0 +1,34 @@
+"""Pressure-signal measures used by the validation studies."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def peak(t: np.ndarray, p: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+    """Time and value of the largest sample in [t0, t1]."""
+    sel = np.flatnonzero((t >= t0) & (t <= t1))
+    if len(sel) == 0:
+        return float("nan"), float("nan")
+    k = sel[np.argmax(p[sel])]
+    return float(t[k]), float(p[k])
+
+
+def false_zeros(p: np.ndarray, wet: np.ndarray, min_neighbours: float = 5) -> int:
+    """Samples with p = 0 exactly while the sensor is submerged (at least
+    ``min_neighbours`` fluid particles within the kernel support of the sensor)."""
+    return int(np.sum((p == 0.0) & (wet >= min_neighbours)))
+
+
+def submerged_samples(wet: np.ndarray, min_neighbours: float = 5) -> int:
+    return int(np.sum(wet >= min_neighbours))
+
+
+def noise(t: np.ndarray, p: np.ndarray, window: float) -> float:
+    """Pressure noise: rms of p minus its moving average over ``window`` seconds."""
+    if len(t) < 3:
+        return float("nan")
+    dt = np.median(np.diff(t))
+    k = max(1, int(round(window / dt)))
+    smooth = np.convolve(p, np.ones(k) / k, mode="same")
+    core = slice(k, len(p) - k) if len(p) > 2 * k else slice(None)
+    return float(np.sqrt(np.mean((p[core] - smooth[core]) ** 2)))

@@ -1,0 +1,157 @@
+"""Dam break after Hu & Kashiwagi (2004): run the paper's method x resolution
+matrix and report it against the experiment and the paper (§5.1-5.2, Tables 2-3).
+
+    python tutorials/damBreakHu/study.py run --methods ISPH CISPH ISPH-HS CISPH-HS CISPH-HS-ASA --d0 0.004
+    python tutorials/damBreakHu/study.py report          # results/*.md, results/*.png
+
+Each run is a copy of this case in runs/<method>_d0<d0>/ (method and d0 edited),
+run with `sphfoam run`; its log, wall time and step count are kept there.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RUNS = HERE / "runs"
+RESULTS = HERE / "results"
+METHODS = ["ISPH", "CISPH", "ISPH-HS", "CISPH-HS", "CISPH-HS-ASA"]
+RHO_G_H = 1000 * 9.81 * 0.12
+EXP = {"t1": 0.348, "p1": 1576.9, "t2": 0.750, "p2": 1192.3}
+PAPER = {  # Khayyer, Gotoh & Shao (2009) §5.1 and Table 2 (CPU s/step, Core2Duo 2.4 GHz, d0 = 4 mm)
+    "ISPH": (0.320, 3928.43, None, None, 0.842), "CISPH": (0.330, 4134.34, None, None, 0.875),
+    "ISPH-HS": (0.355, 2450.04, None, None, 0.825), "CISPH-HS": (0.345, 1762.19, 0.752, 1177.72, 0.854),
+    "CISPH-HS-ASA": (None, None, None, None, 0.858)}
+PAPER_ASA_CPU = {0.006: (2524, 0.125), 0.005: (3720, 0.314), 0.004: (5466, 0.858), 0.003: (9566, 1.906),
+                 0.002: (21132, 5.156)}
+
+
+def run_one(method: str, d0: float, end_time: float | None) -> Path:
+    name = f"{method}_d0{d0:g}"
+    dst = RUNS / name
+    if dst.exists():
+        shutil.rmtree(dst)
+    dst.mkdir(parents=True)
+    for sub in ("system", "constant"):
+        shutil.copytree(HERE / sub, dst / sub)
+    sch = dst / "system/sphSchemes"
+    sch.write_text(re.sub(r"method\s+[^;]+;", f"method {method};", sch.read_text(), count=1))
+    pd = dst / "system/particleDict"
+    pd.write_text(re.sub(r"d0\s+[^;]+;", f"d0 {d0:g};", pd.read_text(), count=1))
+    if end_time:
+        cd = dst / "system/controlDict"
+        cd.write_text(re.sub(r"endTime\s+[^;]+;", f"endTime {end_time:g};", cd.read_text(), count=1))
+    t0 = time.perf_counter()
+    with open(dst / "log.sphfoam", "w") as log:
+        rc = subprocess.call([sys.executable, "-m", "sphfoam.cli", "run", str(dst), "--no-progress"],
+                             stdout=log, stderr=subprocess.STDOUT)
+    wall = time.perf_counter() - t0
+    text = (dst / "log.sphfoam").read_text()
+    steps = re.findall(r"after (\d+) steps", text)
+    n = re.search(r"; (\d+) particles", text)
+    info = {"method": method, "d0": d0, "rc": rc, "wall_s": wall, "steps": int(steps[-1]) if steps else None,
+            "particles": int(n.group(1)) if n else None}
+    (dst / "summary.json").write_text(json.dumps(info, indent=1))
+    print(f"{name}: rc {rc}, {info['steps']} steps, {wall:.0f} s", flush=True)
+    return dst
+
+
+def load(run: Path):
+    from sphfoam.io.probefile import read_probe_file
+
+    locs, t, p = read_probe_file(run / "postProcessing/pressureA/0/p")
+    _, _, wet = read_probe_file(run / "postProcessing/pressureA/0/fluidNeighbours")
+    return locs, t, p, wet
+
+
+def report() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sphfoam.post.signals import false_zeros, peak, submerged_samples
+    from sphfoam.post.snapshot import snapshot_png
+
+    RESULTS.mkdir(exist_ok=True)
+    rows, fz_rows = [], []
+    fig, axes = plt.subplots(len(METHODS), 1, figsize=(8, 2.2 * len(METHODS)), sharex=True, dpi=110)
+    for run in sorted(RUNS.glob("*_d0*")):
+        info = json.loads((run / "summary.json").read_text())
+        if not (run / "postProcessing/pressureA/0/p").is_file():
+            continue
+        locs, t, p, wet = load(run)
+        pa, wa = p[:, 0], wet[:, 0]
+        t1, p1 = peak(t, pa, 0.25, 0.5)
+        t2, p2 = peak(t, pa, 0.55, 0.95)
+        snaps = {}
+        for ts, label in ((0.002, "t0.002"), (0.35, "impact"), (0.75, "t0.75")):
+            d = run / f"{ts:g}/particles.vtu"
+            if d.is_file():
+                snaps[label] = snapshot_png(d, RESULTS / f"snap_{run.name}_{label}.png", title=run.name,
+                                            vmax=2500 if ts < 0.01 else 4000, xlim=(-0.01, 1.19), ylim=(-0.01, 0.4))
+        ms = 1e3 * info["wall_s"] / info["steps"] if info.get("steps") else float("nan")
+        rows.append((info["method"], info["d0"], info.get("particles"), info.get("steps"), ms, info["wall_s"],
+                     t1, p1, t2, p2, snaps.get("t0.002", float("nan"))))
+        for k in range(locs.shape[0]):
+            fz_rows.append((info["method"], info["d0"], locs[k, 1], false_zeros(p[:, k], wet[:, k]),
+                            submerged_samples(wet[:, k])))
+        if info["d0"] == 0.004 and info["method"] in METHODS:
+            ax = axes[METHODS.index(info["method"])]
+            ax.plot(t, pa, lw=0.6, label=f"{info['method']} (y_A = {locs[0, 1]:g} m)")
+            ax.plot([EXP["t1"], EXP["t2"]], [EXP["p1"], EXP["p2"]], "r*", ms=10, label="experiment peaks")
+            ax.set_ylabel("p [Pa]")
+            ax.set_ylim(-500, 6000)
+            ax.legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlim(0, 1.0)
+    fig.suptitle("Pressure at A, d0 = 4 mm (Hu & Kashiwagi 2004 experiment: mean of 8 runs)")
+    fig.tight_layout()
+    fig.savefig(RESULTS / "pressureA.png")
+
+    lines = ["# Dam break (Hu & Kashiwagi 2004): peaks at A, cost\n",
+             f"Experiment: 1st peak {EXP['p1']} Pa at {EXP['t1']} s; 2nd peak {EXP['p2']} Pa at {EXP['t2']} s.\n",
+             "| method | d0 [m] | particles | steps | ms/step | wall [s] | 1st peak t [s] | 1st peak p [Pa] "
+             "| 2nd peak t [s] | 2nd peak p [Pa] | max p at 0.002 s [Pa] | paper 1st (t, p) | paper 2nd (t, p) | paper CPU s/step |",
+             "|" + "---|" * 14]
+    for (m, d0, n, steps, ms, wall, t1, p1, t2, p2, p0) in rows:
+        pp = PAPER.get(m, (None,) * 5) if d0 == 0.004 else (None, None, None, None,
+                                                             PAPER_ASA_CPU.get(d0, (0, None))[1] if m == "CISPH-HS-ASA" else None)
+        f = lambda v, fmt: "-" if v is None or (isinstance(v, float) and np.isnan(v)) else fmt.format(v)
+        lines.append(f"| {m} | {d0:g} | {n} | {steps} | {ms:.1f} | {wall:.0f} | {t1:.3f} | {p1:.0f} | {t2:.3f} | "
+                     f"{p2:.0f} | {f(p0, '{:.0f}')} | {f(pp[0], '{:.3f}')}, {f(pp[1], '{:.0f}')} | "
+                     f"{f(pp[2], '{:.3f}')}, {f(pp[3], '{:.0f}')} | {f(pp[4], '{:.3f}')} |")
+    lines += ["\n## False zero-pressure samples at A while submerged (>= 5 fluid neighbours)\n",
+              "| method | d0 [m] | sensor y [m] | false zeros | submerged samples |", "|---|---|---|---|---|"]
+    lines += [f"| {m} | {d0:g} | {y:g} | {fz} | {sub} |" for m, d0, y, fz, sub in fz_rows]
+    (RESULTS / "peaks.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--methods", nargs="+", default=["CISPH-HS-ASA"], choices=METHODS)
+    r.add_argument("--d0", nargs="+", type=float, default=[0.004])
+    r.add_argument("--end-time", type=float, default=None)
+    sub.add_parser("report")
+    a = ap.parse_args()
+    if a.cmd == "run":
+        for d0 in a.d0:
+            for m in a.methods:
+                run_one(m, d0, a.end_time)
+    else:
+        report()
+
+
+if __name__ == "__main__":
+    main()
