@@ -234,6 +234,11 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     t_write = next_write_time(case, t)
     show_bar = sys.stdout.isatty() if progress is None else progress
     bar = _progress(show_bar, t, ctl.endTime)
+    if bar is not None and not log.quiet:  # print log lines above the bar
+        console = bar[0].console
+        def _log(msg: str = "", _c=console) -> None:
+            _c.print(msg, highlight=False, markup=False)
+        log = _log
     eps = 1e-12 * max(1.0, ctl.endTime)
     run.wall_start = time.perf_counter()
     try:

@@ -23,7 +23,7 @@ CASES = [
     ("system/sphSolution", "solver      direct;", "solver      pcg;",
      ["system/sphSolution", "PPE.solver", "amg bicgstab direct"]),
     ("system/controlDict", "type            probes;", "type            probe;",
-     ["system/controlDict", "functions.probes.type", "Valid functionObject types are: (probes"]),
+     ["system/controlDict", "functions.probes.type", "Valid functionObject types are: (fluidExtent probes)"]),
 ]
 
 
