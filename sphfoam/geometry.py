@@ -63,7 +63,7 @@ def _signed_side(points, segs):
     return best * sign
 
 
-def _dedupe(points, keep_first_of, tol):
+def _dedupe(points, tol):
     """Drop points closer than tol to an earlier point (order = priority)."""
     if len(points) == 0:
         return np.zeros(len(points), dtype=bool)
@@ -101,7 +101,7 @@ def build_particles(pd: ParticleDict, rho0: float, kernel) -> ParticleSet:
         D = D[_signed_side(D, segs) > 0.25 * d0]  # never behind-the-wall on the fluid side
     B = np.vstack([W, D])
     bkind = np.r_[np.full(len(W), WALL), np.full(len(D), DUMMY)]
-    keep = _dedupe(B, None, 0.5 * d0)
+    keep = _dedupe(B, 0.5 * d0)
     B, bkind = B[keep], bkind[keep]
 
     fluid, vel = [], []
@@ -122,7 +122,7 @@ def build_particles(pd: ParticleDict, rho0: float, kernel) -> ParticleSet:
         if segs:
             ok &= _signed_side(F, segs) < 0.0
         F, U = F[ok], U[ok]
-    keep = _dedupe(F, None, 0.5 * d0)
+    keep = _dedupe(F, 0.5 * d0)
     F, U = F[keep], U[keep]
 
     x = np.vstack([F, B])

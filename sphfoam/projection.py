@@ -52,7 +52,6 @@ class Scheme:
     h: float
     eta2: float
     max_co: float
-    adjust_dt: bool = True
     collision_distance: float = 0.0   # 0: off
     wall_collision_distance: float = 0.0
     restitution: float = 0.2

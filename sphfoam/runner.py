@@ -61,7 +61,7 @@ def scheme_from_case(case: Case) -> Scheme:
                   extra_sources=case.extra_sources, free_surface=case.free_surface,
                   solver=case.solver, rho0=s.rho0, nu=s.nu, gravity=np.asarray(s.gravity, float),
                   d0=s.d0, h=s.h, eta2=case.schemes.etaSqrByHSqr * s.h ** 2,
-                  max_co=case.control.maxCo, adjust_dt=case.control.adjustTimeStep,
+                  max_co=case.control.maxCo,
                   collision_distance=(case.schemes.collision.distanceByD0 * s.d0
                                       if case.schemes.collision.enabled else 0.0),
                   wall_collision_distance=case.schemes.collision.wallDistanceByD0 * s.d0,
@@ -157,9 +157,8 @@ def _check(case: Case, ps: ParticleSet, rep: StepReport, domain) -> tuple[str, n
 class Writer:
     """Time directories plus the .pvd collection."""
 
-    def __init__(self, case: Case, log: Log):
+    def __init__(self, case: Case):
         self.case = case
-        self.log = log
         self.entries = [(t, f"{d.name}/{STATE_FILE}") for t, d in list_time_dirs(case.path)]
 
     def write(self, run: Run) -> Path:
@@ -221,7 +220,7 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
         + "".join(f" + {s.type_name}" for s in case.extra_sources)
         + f"; freeSurface {case.free_surface.type_name}; PPE solver {case.solver.type_name}")
     run = Run(case=case, ps=ps, t=t, step=step, start_time=t)
-    writer = Writer(case, log)
+    writer = Writer(case)
     domain = _domain(case, ps)
     log("Compiling kernels (first run only; cached afterwards) ...")
     tc = time.perf_counter()
@@ -244,8 +243,6 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     try:
         while t < ctl.endTime - eps:
             cap = min(ctl.maxDeltaT, ctl.endTime - t, t_write - t)
-            if ctl.adjustTimeStep:
-                cap = min(cap, ctl.maxDeltaT)
             prev = ps.copy()
             ts = time.perf_counter()
             try:
@@ -290,8 +287,7 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
         if bar is not None:
             bar[0].stop()
     el = time.perf_counter() - run.wall_start
-    log(f"End: t = {t:.6g} s after {step - int(run.start_time == 0 and 0)} steps, "
-        f"wall time {el:.2f} s")
+    log(f"End: t = {t:.6g} s after {step} steps, wall time {el:.2f} s")
     return run
 
 
