@@ -12,6 +12,7 @@ place the call order is written down:
  9. PPE          assemble div(1/rho* grad p) = b with the Eq. 7 Laplacian; solve
 10. dummies      p_dummy = p of the nearest wall particle
 11. correction   u^{n+1} = u* - dt (1/rho* grad p)                          (Eq. 4)
+                (optionally with max(p, 0): clipNegativePressure)
 12. collision    (optional, off by default) remove the approach velocity of pairs
                 closer than distanceByD0 d0 (Koshizuka & Oka 1996)
 13. positions    r^{n+1} = r^n + dt (u^n + u^{n+1}) / 2      (Shao & Lo 2003)
@@ -54,6 +55,7 @@ class Scheme:
     max_co: float
     collision_distance: float = 0.0   # 0: off
     wall_collision_distance: float = 0.0
+    clip_negative: bool = False
     restitution: float = 0.2
 
 
@@ -134,7 +136,8 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     # 10. dummy pressures
     p = p[ps.dummy_wall]
     # 11. correction
-    a_p = pressure_acceleration(nbr.indptr, nbr.j, nbr.gx, nbr.gy, ps.m, rho_star, p, fluid)
+    p_grad = np.maximum(p, 0.0) if scheme.clip_negative else p
+    a_p = pressure_acceleration(nbr.indptr, nbr.j, nbr.gx, nbr.gy, ps.m, rho_star, p_grad, fluid)
     u_new = u_star + dt * a_p
     u_new[~fluid] = 0.0
     # 12. collision (optional)

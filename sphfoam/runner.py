@@ -65,7 +65,8 @@ def scheme_from_case(case: Case) -> Scheme:
                   collision_distance=(case.schemes.collision.distanceByD0 * s.d0
                                       if case.schemes.collision.enabled else 0.0),
                   wall_collision_distance=case.schemes.collision.wallDistanceByD0 * s.d0,
-                  restitution=case.schemes.collision.restitution)
+                  restitution=case.schemes.collision.restitution,
+                  clip_negative=case.schemes.clipNegativePressure)
 
 
 # ---------------------------------------------------------------- state I/O

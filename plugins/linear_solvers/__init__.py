@@ -3,11 +3,12 @@ from sphfoam import hookimpl
 
 from .amg import AMGSolver
 from .direct import DirectSolver
-from .krylov import JacobiBiCGStab
+from .krylov import JacobiBiCGStab, JacobiPCG
 
 
 @hookimpl
 def sphfoam_register(registry):
     registry.add(DirectSolver)
     registry.add(JacobiBiCGStab)
+    registry.add(JacobiPCG)
     registry.add(AMGSolver)

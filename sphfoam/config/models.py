@@ -91,6 +91,8 @@ class SphSchemes(Strict):
     freeSurface: dict | None = Field(None, description="overrides the method's choice")
     additionalSources: dict[str, dict] = Field({}, description="extra PPE source terms, summed (e.g. Eq. 17)")
     collision: Collision = Collision()
+    clipNegativePressure: FoamBool = Field(False, description="use max(p, 0) in the pressure gradient (Eq. 4), "
+                                           "as MPS codes do against tensile clumping; not in the paper")
     etaSqrByHSqr: float = Field(0.01, ge=0, **_units("-", "eta^2/h^2 regularising Eq. 7 (Shao & Lo)"))
 
 

@@ -27,8 +27,16 @@ def noise(t: np.ndarray, p: np.ndarray, window: float) -> float:
     """Pressure noise: rms of p minus its moving average over ``window`` seconds."""
     if len(t) < 3:
         return float("nan")
-    dt = np.median(np.diff(t))
-    k = max(1, int(round(window / dt)))
-    smooth = np.convolve(p, np.ones(k) / k, mode="same")
+    k = max(1, int(round(window / np.median(np.diff(t)))))
+    smooth = moving_average(t, p, window)
     core = slice(k, len(p) - k) if len(p) > 2 * k else slice(None)
     return float(np.sqrt(np.mean((p[core] - smooth[core]) ** 2)))
+
+
+def moving_average(t: np.ndarray, p: np.ndarray, window: float) -> np.ndarray:
+    """Centred moving average over ``window`` seconds (samples need not be uniform:
+    the window is taken in samples at the median spacing)."""
+    if len(t) < 2:
+        return p.copy()
+    k = max(1, int(round(window / np.median(np.diff(t)))))
+    return np.convolve(p, np.ones(k) / k, mode="same")

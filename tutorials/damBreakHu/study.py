@@ -78,20 +78,22 @@ def report() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sphfoam.post.signals import false_zeros, peak, submerged_samples
+    from sphfoam.post.signals import false_zeros, moving_average, peak, submerged_samples
     from sphfoam.post.snapshot import snapshot_png
 
     RESULTS.mkdir(exist_ok=True)
-    rows, fz_rows = [], []
-    fig, axes = plt.subplots(len(METHODS), 1, figsize=(8, 2.2 * len(METHODS)), sharex=True, dpi=110)
+    rows, fz_rows, traces, fronts = [], [], {}, {}
     for run in sorted(RUNS.glob("*_d0*")):
+        if not (run / "summary.json").is_file() or not (run / "postProcessing/pressureA/0/p").is_file():
+            continue  # still running, or never started
         info = json.loads((run / "summary.json").read_text())
-        if not (run / "postProcessing/pressureA/0/p").is_file():
-            continue
         locs, t, p, wet = load(run)
         pa, wa = p[:, 0], wet[:, 0]
         t1, p1 = peak(t, pa, 0.25, 0.5)
         t2, p2 = peak(t, pa, 0.55, 0.95)
+        smooth = moving_average(t, pa, 0.005)
+        s1 = peak(t, smooth, 0.25, 0.5)
+        s2 = peak(t, smooth, 0.55, 0.95)
         snaps = {}
         for ts, label in ((0.002, "t0.002"), (0.35, "impact"), (0.75, "t0.75")):
             d = run / f"{ts:g}/particles.vtu"
@@ -100,34 +102,62 @@ def report() -> None:
                                             vmax=2500 if ts < 0.01 else 4000, xlim=(-0.01, 1.19), ylim=(-0.01, 0.4))
         ms = 1e3 * info["wall_s"] / info["steps"] if info.get("steps") else float("nan")
         rows.append((info["method"], info["d0"], info.get("particles"), info.get("steps"), ms, info["wall_s"],
-                     t1, p1, t2, p2, snaps.get("t0.002", float("nan"))))
+                     t1, p1, t2, p2, s1, s2, snaps.get("t0.002", float("nan"))))
         for k in range(locs.shape[0]):
             fz_rows.append((info["method"], info["d0"], locs[k, 1], false_zeros(p[:, k], wet[:, k]),
                             submerged_samples(wet[:, k])))
-        if info["d0"] == 0.004 and info["method"] in METHODS:
-            ax = axes[METHODS.index(info["method"])]
-            ax.plot(t, pa, lw=0.6, label=f"{info['method']} (y_A = {locs[0, 1]:g} m)")
-            ax.plot([EXP["t1"], EXP["t2"]], [EXP["p1"], EXP["p2"]], "r*", ms=10, label="experiment peaks")
-            ax.set_ylabel("p [Pa]")
-            ax.set_ylim(-500, 6000)
-            ax.legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("t [s]")
-    axes[-1].set_xlim(0, 1.0)
-    fig.suptitle("Pressure at A, d0 = 4 mm (Hu & Kashiwagi 2004 experiment: mean of 8 runs)")
+        if info["d0"] == 0.004:
+            traces[info["method"]] = (t, pa, smooth, locs[0, 1])
+            ext = run / "postProcessing/front/0/extent"
+            if ext.is_file():
+                from sphfoam.io.probefile import read_probe_file
+
+                _, te, xe = read_probe_file(ext)
+                fronts[info["method"]] = (te, xe[:, 0])
+    methods = [m for m in METHODS if m in traces]
+    fig, axes = plt.subplots(len(methods), 1, figsize=(8, 2.2 * len(methods) + 0.6), sharex=True, dpi=110,
+                             squeeze=False)
+    for ax, m in zip(axes[:, 0], methods):
+        t, pa, smooth, ya = traces[m]
+        ax.plot(t, pa, lw=0.5, color="0.6", label=f"{m}, y_A = {ya:g} m, every step")
+        ax.plot(t, smooth, lw=1.0, color="b", label="5 ms moving average")
+        ax.plot([EXP["t1"], EXP["t2"]], [EXP["p1"], EXP["p2"]], "r*", ms=10, label="experiment peaks")
+        ax.set_ylabel("p [Pa]")
+        ax.set_ylim(-500, 5000)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 0].set_xlim(0, 1.0)
+    fig.suptitle("Pressure at A, d0 = 4 mm, against Hu & Kashiwagi (2004) (mean of 8 runs)")
     fig.tight_layout()
     fig.savefig(RESULTS / "pressureA.png")
+    plt.close(fig)
+    if fronts:
+        fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
+        tt = np.linspace(0, 0.35, 50)
+        ax.plot(tt, 0.68 + 2 * np.sqrt(9.81 * 0.12) * tt, "k--", label="Ritter (shallow water), 2 sqrt(gH) t")
+        for m, (te, xe) in fronts.items():
+            sel = te <= 0.36
+            ax.plot(te[sel], xe[sel], label=m)
+        ax.axhline(1.18, color="0.5", lw=0.8)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("front x [m]")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(RESULTS / "front.png")
+        plt.close(fig)
 
     lines = ["# Dam break (Hu & Kashiwagi 2004): peaks at A, cost\n",
              f"Experiment: 1st peak {EXP['p1']} Pa at {EXP['t1']} s; 2nd peak {EXP['p2']} Pa at {EXP['t2']} s.\n",
              "| method | d0 [m] | particles | steps | ms/step | wall [s] | 1st peak t [s] | 1st peak p [Pa] "
-             "| 2nd peak t [s] | 2nd peak p [Pa] | max p at 0.002 s [Pa] | paper 1st (t, p) | paper 2nd (t, p) | paper CPU s/step |",
-             "|" + "---|" * 14]
-    for (m, d0, n, steps, ms, wall, t1, p1, t2, p2, p0) in rows:
+             "| 2nd peak t [s] | 2nd peak p [Pa] | 5 ms average: 1st (t, p) | 5 ms average: 2nd (t, p) "
+             "| max p at 0.002 s [Pa] | paper 1st (t, p) | paper 2nd (t, p) | paper CPU s/step |",
+             "|" + "---|" * 16]
+    for (m, d0, n, steps, ms, wall, t1, p1, t2, p2, s1, s2, p0) in rows:
         pp = PAPER.get(m, (None,) * 5) if d0 == 0.004 else (None, None, None, None,
                                                              PAPER_ASA_CPU.get(d0, (0, None))[1] if m == "CISPH-HS-ASA" else None)
         f = lambda v, fmt: "-" if v is None or (isinstance(v, float) and np.isnan(v)) else fmt.format(v)
         lines.append(f"| {m} | {d0:g} | {n} | {steps} | {ms:.1f} | {wall:.0f} | {t1:.3f} | {p1:.0f} | {t2:.3f} | "
-                     f"{p2:.0f} | {f(p0, '{:.0f}')} | {f(pp[0], '{:.3f}')}, {f(pp[1], '{:.0f}')} | "
+                     f"{p2:.0f} | {s1[0]:.3f}, {s1[1]:.0f} | {s2[0]:.3f}, {s2[1]:.0f} | {f(p0, '{:.0f}')} | {f(pp[0], '{:.3f}')}, {f(pp[1], '{:.0f}')} | "
                      f"{f(pp[2], '{:.3f}')}, {f(pp[3], '{:.0f}')} | {f(pp[4], '{:.3f}')} |")
     lines += ["\n## False zero-pressure samples at A while submerged (>= 5 fluid neighbours)\n",
               "| method | d0 [m] | sensor y [m] | false zeros | submerged samples |", "|---|---|---|---|---|"]

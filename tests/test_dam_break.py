@@ -1,0 +1,51 @@
+"""Dam break after Hu & Kashiwagi (2004), CISPH-HS-ASA at d0 = 4 mm (issue 3).
+
+Slow (about 6 minutes on 2 cores): ``pytest -m slow``. Tolerances are the issue's,
+set against the experiment (mean of 8 runs): first peak 1576.9 Pa at 0.348 s,
+second peak 1192.3 Pa at 0.750 s."""
+import numpy as np
+import pytest
+
+from sphfoam.config.case import load_case
+from sphfoam.io.probefile import read_probe_file
+from sphfoam.post.signals import false_zeros, peak
+from sphfoam.runner import Log, run_case
+
+
+@pytest.fixture(scope="module")
+def dam_break(tmp_path_factory):
+    import shutil
+
+    from conftest import TUTORIALS
+
+    case = tmp_path_factory.mktemp("db") / "damBreakHu"
+    shutil.copytree(TUTORIALS / "damBreakHu", case,
+                    ignore=shutil.ignore_patterns("[0-9]*", "postProcessing", "*.pvd", "runs", "results"))
+    run_case(load_case(case), log=Log(quiet=True), progress=False)
+    _, t, p = read_probe_file(case / "postProcessing/pressureA/0/p")
+    _, _, wet = read_probe_file(case / "postProcessing/pressureA/0/fluidNeighbours")
+    return t, p[:, 0], wet[:, 0]
+
+
+@pytest.mark.slow
+def test_first_peak(dam_break):
+    t, p, _ = dam_break
+    tp, pp = peak(t, p, 0.25, 0.5)
+    print(f"first peak {pp:.0f} Pa at {tp:.3f} s")
+    assert abs(tp - 0.348) <= 0.015
+    assert abs(pp / 1576.9 - 1) <= 0.15
+
+
+@pytest.mark.slow
+def test_second_peak(dam_break):
+    t, p, _ = dam_break
+    tp, pp = peak(t, p, 0.55, 0.95)
+    print(f"second peak {pp:.0f} Pa at {tp:.3f} s")
+    assert abs(tp - 0.750) <= 0.03
+    assert abs(pp / 1192.3 - 1) <= 0.15
+
+
+@pytest.mark.slow
+def test_asa_has_no_false_zeros(dam_break):
+    t, p, wet = dam_break
+    assert false_zeros(p, wet) == 0
