@@ -20,8 +20,8 @@ CASES = [
      ["system/particleDict", "'d0'", "greater than 0"]),
     ("system/particleDict", "max ($parameters.width $parameters.depth)", "max (2.5 $parameters.depth)",
      ["system/particleDict", "fluid.water.max", "outside the walls"]),
-    ("system/sphSolution", "solver      direct;", "solver      pcg;",
-     ["system/sphSolution", "PPE.solver", "amg bicgstab direct"]),
+    ("system/sphSolution", "solver      direct;", "solver      GAMG;",
+     ["system/sphSolution", "PPE.solver", "amg bicgstab direct pcg"]),
     ("system/controlDict", "type            probes;", "type            probe;",
      ["system/controlDict", "functions.probes.type", "Valid functionObject types are: (fluidExtent probes)"]),
 ]
