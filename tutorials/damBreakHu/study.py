@@ -2,6 +2,7 @@
 matrix and report it against the experiment and the paper (§5.1-5.2, Tables 2-3).
 
     python tutorials/damBreakHu/study.py run --methods ISPH CISPH ISPH-HS CISPH-HS CISPH-HS-ASA --d0 0.004
+    python tutorials/damBreakHu/study.py stability --d0 0.006 0.008   # stability map runs, to 0.5 s
     python tutorials/damBreakHu/study.py report          # results/*.md, results/*.png
 
 Each run is a copy of this case in runs/<method>_d0<d0>/ (method and d0 edited),
@@ -34,9 +35,10 @@ PAPER_ASA_CPU = {0.006: (2524, 0.125), 0.005: (3720, 0.314), 0.004: (5466, 0.858
                  0.002: (21132, 5.156)}
 
 
-def run_one(method: str, d0: float, end_time: float | None) -> Path:
-    name = f"{method}_d0{d0:g}"
-    dst = RUNS / name
+def run_one(method: str, d0: float, end_time: float | None, max_co: float | None = None,
+            folder: Path = RUNS) -> Path:
+    name = f"{method}_d0{d0:g}" + (f"_Co{max_co:g}" if max_co else "")
+    dst = folder / name
     if dst.exists():
         shutil.rmtree(dst)
     dst.mkdir(parents=True)
@@ -46,9 +48,11 @@ def run_one(method: str, d0: float, end_time: float | None) -> Path:
     sch.write_text(re.sub(r"method\s+[^;]+;", f"method {method};", sch.read_text(), count=1))
     pd = dst / "system/particleDict"
     pd.write_text(re.sub(r"d0\s+[^;]+;", f"d0 {d0:g};", pd.read_text(), count=1))
+    cd = dst / "system/controlDict"
     if end_time:
-        cd = dst / "system/controlDict"
         cd.write_text(re.sub(r"endTime\s+[^;]+;", f"endTime {end_time:g};", cd.read_text(), count=1))
+    if max_co:
+        cd.write_text(re.sub(r"maxCo\s+[^;]+;", f"maxCo {max_co:g};", cd.read_text(), count=1))
     t0 = time.perf_counter()
     with open(dst / "log.sphfoam", "w") as log:
         rc = subprocess.call([sys.executable, "-m", "sphfoam.cli", "run", str(dst), "--no-progress"],
@@ -57,7 +61,8 @@ def run_one(method: str, d0: float, end_time: float | None) -> Path:
     text = (dst / "log.sphfoam").read_text()
     steps = re.findall(r"after (\d+) steps", text)
     n = re.search(r"; (\d+) particles", text)
-    info = {"method": method, "d0": d0, "rc": rc, "wall_s": wall, "steps": int(steps[-1]) if steps else None,
+    fail = re.search(r"run stopped at step \d+, time [^:]+: (.*)", text)
+    info = {"method": method, "d0": d0, "maxCo": max_co, "rc": rc, "failure": fail.group(1) if fail else None, "wall_s": wall, "steps": int(steps[-1]) if steps else None,
             "particles": int(n.group(1)) if n else None}
     (dst / "summary.json").write_text(json.dumps(info, indent=1))
     print(f"{name}: rc {rc}, {info['steps']} steps, {wall:.0f} s", flush=True)
@@ -147,6 +152,7 @@ def report() -> None:
         plt.close(fig)
 
     speed_accuracy(rows, plt)
+    stability_report(plt)
     lines = ["# Dam break (Hu & Kashiwagi 2004): peaks at A, cost\n",
              f"Experiment: 1st peak {EXP['p1']} Pa at {EXP['t1']} s; 2nd peak {EXP['p2']} Pa at {EXP['t2']} s.\n",
              "| method | d0 [m] | particles | steps | ms/step | wall [s] | 1st peak t [s] | 1st peak p [Pa] "
@@ -200,6 +206,63 @@ def speed_accuracy(rows, plt) -> None:
         "Peak values are the every-step signal at y_A = 0.01 m; runs end at 1.0 s.\n\n" + "\n".join(table) + "\n")
 
 
+STABILITY = HERE / "runs_stability"
+COURANT = (0.05, 0.1, 0.2, 0.4)
+NOISY = 0.5  # noise measure above 0.5 rho g H (589 Pa) is "noisy"
+
+
+def stability_report(plt) -> None:
+    """Class each (method, maxCo, d0) run: failed (stopped with a message), noisy
+    (rms of p - its 5 ms moving average at A over 0.36-0.5 s above NOISY rho g H)
+    or stable; draw the map."""
+    from sphfoam.post.signals import noise
+
+    table = ["| method | d0 [m] | maxCo | class | noise / (rho g H) | note |", "|---|---|---|---|---|---|"]
+    cells = {}
+    for run in sorted(STABILITY.glob("*_Co*")):
+        if not (run / "summary.json").is_file():
+            continue
+        info = json.loads((run / "summary.json").read_text())
+        key = (info["method"], info["d0"], info["maxCo"])
+        if info["rc"] != 0:
+            cells[key] = ("failed", float("nan"))
+            table.append(f"| {key[0]} | {key[1]:g} | {key[2]:g} | failed | - | {info.get('failure') or 'rc ' + str(info['rc'])} |")
+            continue
+        _, t, p, _ = load(run)
+        sel = (t >= 0.36) & (t <= 0.5)
+        nz = noise(t[sel], p[sel, 0], 0.005) / RHO_G_H if sel.sum() > 10 else float("nan")
+        cls = "noisy" if nz > NOISY else "stable"
+        cells[key] = (cls, nz)
+        table.append(f"| {key[0]} | {key[1]:g} | {key[2]:g} | {cls} | {nz:.2f} | |")
+    if not cells:
+        return
+    d0s = sorted({k[1] for k in cells})
+    colors = {"stable": "tab:green", "noisy": "tab:orange", "failed": "tab:red"}
+    fig, axes = plt.subplots(1, len(d0s), figsize=(5 * len(d0s), 3.2), dpi=110, squeeze=False)
+    for ax, d0 in zip(axes[0], d0s):
+        for i, m in enumerate(METHODS):
+            for k, co in enumerate(COURANT):
+                c = cells.get((m, d0, co))
+                if c:
+                    ax.add_patch(plt.Rectangle((k, i), 1, 1, color=colors[c[0]]))
+                    ax.text(k + 0.5, i + 0.5, c[0] if c[0] == "failed" else f"{c[1]:.2f}", ha="center",
+                            va="center", fontsize=7)
+        ax.set_xlim(0, len(COURANT))
+        ax.set_ylim(0, len(METHODS))
+        ax.set_xticks(np.arange(len(COURANT)) + 0.5, [f"{c:g}" for c in COURANT])
+        ax.set_yticks(np.arange(len(METHODS)) + 0.5, METHODS)
+        ax.set_xlabel("maxCo (displacement per step / d0)")
+        ax.set_title(f"d0 = {1e3 * d0:g} mm (to 0.5 s)")
+    fig.tight_layout()
+    fig.savefig(RESULTS / "stability_map.png")
+    plt.close(fig)
+    (RESULTS / "stability_map.md").write_text(
+        "# Stability map (generated by `python tutorials/damBreakHu/study.py report`)\n\n"
+        f"noise = rms of p - its 5 ms moving average at A (y = 0.01 m) over 0.36-0.5 s, over rho g H = "
+        f"{RHO_G_H:.0f} Pa; noisy above {NOISY}. The case's maxDeltaT = 1e-3 s caps dt, so at maxCo 0.4 "
+        "(500 steps for 0.5 s) the cap, not the Courant bound, sets most steps.\n\n" + "\n".join(table) + "\n")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -207,12 +270,20 @@ def main() -> None:
     r.add_argument("--methods", nargs="+", default=["CISPH-HS-ASA"], choices=METHODS)
     r.add_argument("--d0", nargs="+", type=float, default=[0.004])
     r.add_argument("--end-time", type=float, default=None)
+    st = sub.add_parser("stability", help="methods x maxCo x d0 to 0.5 s (runs_stability/)")
+    st.add_argument("--d0", nargs="+", type=float, default=[0.006, 0.008])
+    st.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     sub.add_parser("report")
     a = ap.parse_args()
     if a.cmd == "run":
         for d0 in a.d0:
             for m in a.methods:
                 run_one(m, d0, a.end_time)
+    elif a.cmd == "stability":
+        for d0 in a.d0:
+            for co in COURANT:
+                for m in a.methods:
+                    run_one(m, d0, 0.5, max_co=co, folder=STABILITY)
     else:
         report()
 
