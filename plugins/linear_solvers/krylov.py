@@ -10,6 +10,20 @@ from sphfoam.interfaces import LinearSolver, SolveInfo, true_residual
 from .base import IterativeSettings
 
 
+def jacobi(A):
+    """The diagonal (Jacobi) preconditioner of A."""
+    d = A.diagonal()
+    return sp.diags(1.0 / np.where(d != 0, d, 1.0))
+
+
+class IterationCounter:
+    def __init__(self):
+        self.n = 0
+
+    def __call__(self, _):
+        self.n += 1
+
+
 class JacobiSettings(IterativeSettings):
     type: str = "bicgstab"
 
@@ -22,18 +36,11 @@ class JacobiBiCGStab(LinearSolver):
     def solve(self, A, b, x0):
         if A.shape[0] == 0:
             return np.zeros(0), SolveInfo(0, 0.0, True, self.type_name)
-        d = A.diagonal()
-        M = sp.diags(1.0 / np.where(d != 0, d, 1.0))
-        it = [0]
-
-        def count(_):
-            it[0] += 1
-
-        s = self.settings
+        M, count, s = jacobi(A), IterationCounter(), self.settings
         x, _ = spla.bicgstab(A, b, x0=x0, rtol=s.tolerance, maxiter=s.maxIter, M=M, callback=count)
         res = true_residual(A, x, b)
         ok = bool(np.isfinite(res) and res <= 10 * s.tolerance)
-        return x, SolveInfo(it[0], res, ok, self.type_name)
+        return x, SolveInfo(count.n, res, ok, self.type_name)
 
 
 class PCGSettings(IterativeSettings):
@@ -55,14 +62,7 @@ class JacobiPCG(LinearSolver):
     def solve(self, A, b, x0):
         if A.shape[0] == 0:
             return np.zeros(0), SolveInfo(0, 0.0, True, self.type_name)
-        d = A.diagonal()
-        M = sp.diags(1.0 / np.where(d != 0, d, 1.0))
-        it = [0]
-
-        def count(_):
-            it[0] += 1
-
-        s = self.settings
+        M, count, s = jacobi(A), IterationCounter(), self.settings
         x, _ = spla.cg(A, b, x0=x0, rtol=s.tolerance, maxiter=s.maxIter, M=M, callback=count)
         res = true_residual(A, x, b)
         name = self.type_name
@@ -71,4 +71,4 @@ class JacobiPCG(LinearSolver):
             res = true_residual(A, x, b)
             name = "pcg+bicgstab"
         ok = bool(np.isfinite(res) and res <= 10 * s.tolerance)
-        return x, SolveInfo(it[0], res, ok, name)
+        return x, SolveInfo(count.n, res, ok, name)
