@@ -28,21 +28,15 @@ def dam_break(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_first_peak(dam_break):
+@pytest.mark.parametrize("window,t_exp,p_exp,dt_tol", [((0.25, 0.5), 0.348, 1576.9, 0.015),
+                                                        ((0.55, 0.95), 0.750, 1192.3, 0.03)],
+                         ids=["first_peak", "second_peak"])
+def test_peak(dam_break, window, t_exp, p_exp, dt_tol):
     t, p, _ = dam_break
-    tp, pp = peak(t, p, 0.25, 0.5)
-    print(f"first peak {pp:.0f} Pa at {tp:.3f} s")
-    assert abs(tp - 0.348) <= 0.015
-    assert abs(pp / 1576.9 - 1) <= 0.15
-
-
-@pytest.mark.slow
-def test_second_peak(dam_break):
-    t, p, _ = dam_break
-    tp, pp = peak(t, p, 0.55, 0.95)
-    print(f"second peak {pp:.0f} Pa at {tp:.3f} s")
-    assert abs(tp - 0.750) <= 0.03
-    assert abs(pp / 1192.3 - 1) <= 0.15
+    tp, pp = peak(t, p, *window)
+    print(f"peak {pp:.0f} Pa at {tp:.3f} s (experiment {p_exp} Pa at {t_exp} s)")
+    assert abs(tp - t_exp) <= dt_tol
+    assert abs(pp / p_exp - 1) <= 0.15
 
 
 @pytest.mark.slow

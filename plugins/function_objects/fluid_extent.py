@@ -3,8 +3,6 @@
 with one column per quantity: ``postProcessing/<name>/<startTime>/extent``."""
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 from pydantic import Field
 
@@ -17,8 +15,7 @@ class FluidExtentSettings(PluginSettings):
     type: str = "fluidExtent"
     minNeighbours: int = Field(3, ge=0, description="ignore fluid particles with fewer fluid neighbours "
                                "(isolated droplets) when taking the extent")
-    writeControl: Literal["timeStep"] = "timeStep"
-    writeInterval: int = Field(1, ge=1, description="steps")
+    writeInterval: int = Field(1, ge=1, description="write every N steps")
 
 
 class FluidExtent(FunctionObject):
@@ -36,14 +33,15 @@ class FluidExtent(FunctionObject):
         if not force and run.step % self.settings.writeInterval:
             return
         ps = run.ps
-        x = ps.x[ps.kind == FLUID]
+        fluid = ps.kind == FLUID
+        keep = fluid
         if self.settings.minNeighbours and run.report is not None:
             nbr = run.report.state.nbr
-            fluid = ps.kind == FLUID
             i = nbr.row_of_pairs()
             inside = nbr.w > 0
             cnt = np.bincount(i[inside & fluid[nbr.j]], minlength=ps.n)
-            x = ps.x[fluid & (cnt >= self.settings.minNeighbours)]
+            keep = fluid & (cnt >= self.settings.minNeighbours)
+        x = ps.x[keep]
         if len(x) == 0:
             return
         self.writer.write(run.t, np.array([x[:, 0].max(), x[:, 1].max()]))

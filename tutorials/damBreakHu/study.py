@@ -62,7 +62,8 @@ def run_one(method: str, d0: float, end_time: float | None, max_co: float | None
     steps = re.findall(r"after (\d+) steps", text)
     n = re.search(r"; (\d+) particles", text)
     fail = re.search(r"run stopped at step \d+, time [^:]+: (.*)", text)
-    info = {"method": method, "d0": d0, "maxCo": max_co, "rc": rc, "failure": fail.group(1) if fail else None, "wall_s": wall, "steps": int(steps[-1]) if steps else None,
+    end = re.search(r"endTime\s+([^;]+);", (dst / "system/controlDict").read_text())
+    info = {"method": method, "d0": d0, "maxCo": max_co, "end_time": float(end.group(1)), "rc": rc, "failure": fail.group(1) if fail else None, "wall_s": wall, "steps": int(steps[-1]) if steps else None,
             "particles": int(n.group(1)) if n else None}
     (dst / "summary.json").write_text(json.dumps(info, indent=1))
     print(f"{name}: rc {rc}, {info['steps']} steps, {wall:.0f} s", flush=True)
@@ -106,7 +107,8 @@ def report() -> None:
                 snaps[label] = snapshot_png(d, RESULTS / f"snap_{run.name}_{label}.png", title=run.name,
                                             vmax=2500 if ts < 0.01 else 4000, xlim=(-0.01, 1.19), ylim=(-0.01, 0.4))
         ms = 1e3 * info["wall_s"] / info["steps"] if info.get("steps") else float("nan")
-        rows.append((info["method"], info["d0"], info.get("particles"), info.get("steps"), ms, info["wall_s"],
+        per_sim_s = info["wall_s"] / info.get("end_time", 1.0)
+        rows.append((info["method"], info["d0"], info.get("particles"), info.get("steps"), ms, per_sim_s,
                      t1, p1, t2, p2, s1, s2, snaps.get("t0.002", float("nan"))))
         for k in range(locs.shape[0]):
             fz_rows.append((info["method"], info["d0"], locs[k, 1], false_zeros(p[:, k], wet[:, k]),
@@ -155,7 +157,7 @@ def report() -> None:
     stability_report(plt)
     lines = ["# Dam break (Hu & Kashiwagi 2004): peaks at A, cost\n",
              f"Experiment: 1st peak {EXP['p1']} Pa at {EXP['t1']} s; 2nd peak {EXP['p2']} Pa at {EXP['t2']} s.\n",
-             "| method | d0 [m] | particles | steps | ms/step | wall [s] | 1st peak t [s] | 1st peak p [Pa] "
+             "| method | d0 [m] | particles | steps | ms/step | wall s per simulated s | 1st peak t [s] | 1st peak p [Pa] "
              "| 2nd peak t [s] | 2nd peak p [Pa] | 5 ms average: 1st (t, p) | 5 ms average: 2nd (t, p) "
              "| max p at 0.002 s [Pa] | paper 1st (t, p) | paper 2nd (t, p) | paper CPU s/step |",
              "|" + "---|" * 16]
@@ -181,7 +183,7 @@ def speed_accuracy(rows, plt) -> None:
     table = ["| method | d0 [m] | wall s per simulated s (2 cores) | 1st peak error [%] | 2nd peak error [%] |",
              "|---|---|---|---|---|"]
     for m in METHODS:
-        pts = sorted((r[1], r[5] / 1.0, 100 * (r[7] / EXP["p1"] - 1), 100 * (r[9] / EXP["p2"] - 1))
+        pts = sorted((r[1], r[5], 100 * (r[7] / EXP["p1"] - 1), 100 * (r[9] / EXP["p2"] - 1))
                      for r in rows if r[0] == m)
         if not pts:
             continue
