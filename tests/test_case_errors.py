@@ -28,6 +28,9 @@ CASES = [
      ["system/particleDict", "walls.tank.motion.type", "Unknown boundaryMotion type 'flapWavemaker'", "(pistonWavemaker)"]),
     ("system/particleDict", "dummySide   right;", "dummySide   right; motion { type pistonWavemaker; period 1.7; depth 1; }",
      ["system/particleDict", "walls.tank.motion.waveHeight", "missing"]),
+    ("system/controlDict", "mode            interpolated;\n        fields          (p);",
+     "mode            interpolated;\n        fields          (p freeSurface);",
+     ["system/controlDict", "functions.probesInside", "freeSurface is a particle flag", "wallParticle"]),
 ]
 
 

@@ -257,3 +257,18 @@ def test_snapshots_function_object_writes_without_changing_the_time_step(copy_ca
         ps, t, step = read_state(snap / f"postProcessing/snap/{target}/particles.vtu")
         assert t >= float(target) and t - float(target) < 1e-3  # the first step at or after it
         assert t in tb
+
+
+def test_free_surface_probe_flags_the_dry_wall_and_not_the_wetted_bed(copy_case):
+    # a wall particle on the bed (under 1.04 m of water) and one on the side wall
+    # above the water: the detector leaves the first in the PPE and gives the
+    # second p = 0, and the probe reports exactly that
+    case = copy_case("hydrostatic", {**dict(SHORT), "system/controlDict": SHORT[0][1] + [
+        ("fields          (p rho);\n        probeLocations  ((0.52 0 0));",
+         "fields          (p freeSurface);\n        probeLocations  ((0.52 0 0) (0 1.2 0));")]})
+    _run(case)
+    _, t, fs = read_probe_file(case / "postProcessing/probes/0/freeSurface")
+    _, _, p = read_probe_file(case / "postProcessing/probes/0/p")
+    assert len(t) > 1
+    assert np.all(fs[:, 0] == 0) and np.all(p[1:, 0] > 0.9 * RHO0 * G * 1.04)  # p = 0 before step 1
+    assert np.all(fs[1:, 1] == 1) and np.all(p[:, 1] == 0)  # the flag is set by step 1

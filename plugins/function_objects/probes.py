@@ -18,7 +18,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 from scipy.spatial import cKDTree
 
 from sphfoam.interfaces import FunctionObject, PluginSettings
@@ -28,8 +28,9 @@ from sphfoam.particles import FLUID, WALL
 
 class ProbesSettings(PluginSettings):
     type: str = "probes"
-    fields: list[Literal["p", "rho", "U", "fluidNeighbours"]] = Field(
-        ["p"], description="sampled fields; fluidNeighbours = fluid particles within the kernel support (wetness)")
+    fields: list[Literal["p", "rho", "U", "fluidNeighbours", "freeSurface"]] = Field(
+        ["p"], description="sampled fields; fluidNeighbours = fluid particles within the kernel support "
+                           "(wetness); freeSurface = 1 where the detector set p = 0 (wallParticle mode)")
     probeLocations: list[tuple[float, float]] = Field(..., min_length=1, json_schema_extra={"units": "m"},
                                                       description="((x y [z]) ...)")
     mode: Literal["wallParticle", "interpolated"] = Field("wallParticle", description="sampling rule")
@@ -45,6 +46,12 @@ class ProbesSettings(PluginSettings):
     @classmethod
     def _listify(cls, v):
         return [v] if isinstance(v, str) else v
+
+    @model_validator(mode="after")
+    def _free_surface_on_particles(self):
+        if "freeSurface" in self.fields and self.mode != "wallParticle":
+            raise ValueError("fields: freeSurface is a particle flag; sample it with mode wallParticle")
+        return self
 
 
 def shepard(points, x, values, m, rho, kernel):
@@ -91,6 +98,8 @@ class Probes(FunctionObject):
                 return np.zeros(len(self.locations))
             hits = cKDTree(xf).query_ball_point(self.locations, run.case.kernel.support)
             return np.array([len(h) for h in hits], dtype=float)
+        if name == "freeSurface":
+            return ps.free_surface[self.index].astype(float)
         arr = {"p": ps.p, "rho": ps.rho, "U": ps.u}[name]
         if self.settings.mode == "wallParticle":
             return arr[self.index]
