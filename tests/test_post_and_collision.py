@@ -34,3 +34,20 @@ def test_collision_removes_approach_and_conserves_momentum():
     du = collision_velocity(indptr, j, x, np.array([[1.0, 0], [0, 0], [0, 0]]),
                             np.array([True, False, True]), 0.0005, 0.002, 1.0)
     assert np.allclose(du[0], [-2.0, 0.0]) and np.all(du[1] == 0)
+
+
+def test_still_water_cover_counts_the_fluid_in_a_wall_particles_support():
+    from sphfoam.particles import FLUID, WALL
+    from sphfoam.post.signals import still_water_cover
+
+    d0 = 1.0
+    fluid = np.array([(i, j) for i in range(1, 6) for j in range(0, 10)], dtype=float) * d0
+    wall = np.array([(0.0, j) for j in range(0, 10)]) * d0
+    x = np.vstack([fluid, wall])
+    kind = np.r_[np.full(len(fluid), FLUID), np.full(len(wall), WALL)]
+    mid = len(fluid) + np.array([4, 5])         # wall particles at y = 4 and 5: away from the ends
+    # fluid lattice points within 2.4 of a wall particle, by hand:
+    # column i = 1: j = -2..2 (5), column i = 2: j = -1..1 (3); 8 in all
+    assert still_water_cover(x, kind, mid, 2.4 * d0) == 8
+    # the smallest count over the given wall particles: the end one sees fewer
+    assert still_water_cover(x, kind, np.r_[mid, len(fluid)], 2.4 * d0) < 8

@@ -19,6 +19,19 @@ def false_zeros(p: np.ndarray, wet: np.ndarray, min_neighbours: float = 5) -> in
     return int(np.sum((p == 0.0) & (wet >= min_neighbours)))
 
 
+def still_water_cover(x: np.ndarray, kind: np.ndarray, walls: np.ndarray, support: float) -> int:
+    """The fluid-neighbour count of a wall particle under still water: the
+    smallest count among the wall particles ``walls`` (indices into the initial
+    state ``x``, ``kind``, chosen at least a support below the surface). A sensor
+    with at least this many fluid neighbours is fully covered."""
+    from scipy.spatial import cKDTree
+
+    from sphfoam.particles import FLUID
+
+    tree = cKDTree(x[kind == FLUID])
+    return int(min(len(h) for h in tree.query_ball_point(x[walls], support)))
+
+
 def submerged_samples(wet: np.ndarray, min_neighbours: float = 5) -> int:
     return int(np.sum(wet >= min_neighbours))
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sphfoam.particles import WALL
 from sphfoam.post.variants import run_variant
 
 HERE = Path(__file__).resolve().parent
@@ -54,6 +55,21 @@ def load(run: Path):
     return locs, t, p, wet
 
 
+def fully_covered(run: Path) -> int:
+    """Fluid neighbours of a wall particle under still water: the left wall under
+    the initial column, a kernel support and more below its top (t = 0)."""
+    from sphfoam.config.case import load_case
+    from sphfoam.post.signals import still_water_cover
+    from sphfoam.runner import read_state
+
+    ps, _, _ = read_state(run / "0/particles.vtu")
+    case = load_case(run)
+    d0, support = case.particle_dict.d0, case.kernel.support
+    left = np.flatnonzero((ps.kind == WALL) & (ps.x[:, 0] < d0 / 2) & (ps.x[:, 1] > support)
+                          & (ps.x[:, 1] < 0.12 - support))
+    return still_water_cover(ps.x, ps.kind, left, support)
+
+
 def report() -> None:
     import matplotlib
 
@@ -86,9 +102,11 @@ def report() -> None:
         per_sim_s = info["wall_s"] / info.get("end_time", 1.0)
         rows.append((info["method"], info["d0"], info.get("particles"), info.get("steps"), ms, per_sim_s,
                      t1, p1, t2, p2, s1, s2, snaps.get("t0.002", float("nan"))))
+        cover = fully_covered(run)
         for k in range(locs.shape[0]):
             fz_rows.append((info["method"], info["d0"], locs[k, 1], false_zeros(p[:, k], wet[:, k]),
-                            submerged_samples(wet[:, k])))
+                            submerged_samples(wet[:, k]), cover, false_zeros(p[:, k], wet[:, k], cover),
+                            submerged_samples(wet[:, k], cover)))
         if info["d0"] == 0.004:
             traces[info["method"]] = (t, pa, smooth, locs[0, 1])
             ext = run / "postProcessing/front/0/extent"
@@ -144,9 +162,14 @@ def report() -> None:
         lines.append(f"| {m} | {d0:g} | {n} | {steps} | {ms:.1f} | {wall:.0f} | {t1:.3f} | {p1:.0f} | {t2:.3f} | "
                      f"{p2:.0f} | {s1[0]:.3f}, {s1[1]:.0f} | {s2[0]:.3f}, {s2[1]:.0f} | {f(p0, '{:.0f}')} | {f(pp[0], '{:.3f}')}, {f(pp[1], '{:.0f}')} | "
                      f"{f(pp[2], '{:.3f}')}, {f(pp[3], '{:.0f}')} | {f(pp[4], '{:.3f}')} |")
-    lines += ["\n## False zero-pressure samples at A while submerged (>= 5 fluid neighbours)\n",
-              "| method | d0 [m] | sensor y [m] | false zeros | submerged samples |", "|---|---|---|---|---|"]
-    lines += [f"| {m} | {d0:g} | {y:g} | {fz} | {sub} |" for m, d0, y, fz, sub in fz_rows]
+    lines += ["\n## False zero-pressure samples at A while submerged\n",
+              "p = 0 while the sensor's wall particle has at least 5 fluid neighbours (submerged), or at least "
+              "as many as a wall particle under still water (fully covered: the left wall under the column "
+              "at t = 0; the count is given).\n",
+              "| method | d0 [m] | sensor y [m] | false zeros | submerged samples | still-water count "
+              "| false zeros, fully covered | fully covered samples |", "|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {m} | {d0:g} | {y:g} | {fz} | {sub} | {cov} | {fzc} | {subc} |"
+              for m, d0, y, fz, sub, cov, fzc, subc in fz_rows]
     (RESULTS / "peaks.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

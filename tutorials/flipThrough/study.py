@@ -34,9 +34,6 @@ SNAP_TSTAR = (-800, 0, 200, 500)         # Fig. 21
 PROBES = ("P1", "P2", "P3", "P4")
 EXP = {"P1": 5.59, "P3": 9.30}           # Hattori et al. (1994), as quoted in §6
 PAPER = {"CISPH-HS": {"P1": 6.23, "P3": 10.85}, "ISPH-HS": {"P3": 11.26}}
-FULLY_COVERED = 9                        # fluid neighbours of a wall particle under water
-WALL_X = 1.85                            # the wall (x, m)
-WALL_GAUGE = 1.84                        # the wave gauge next to the wall (x, m)
 
 
 def run_dir(method: str, d0: float) -> Path:
@@ -64,11 +61,25 @@ def pressures(run: Path, start: str = "0"):
     return locs, t, p, wet
 
 
+def still_water_cover(wet) -> int:
+    """Fluid neighbours of P1 at t = 0, under 4 cm of still water (more than a
+    kernel support): a sensor with at least as many is fully covered."""
+    return int(wet[0, 0])
+
+
+def wall_x(run: Path) -> float:
+    """x of the vertical wall (particleDict parameters.wallX)."""
+    from sphfoam.config.foamdict import parse_file
+
+    return float(parse_file(run / "system/particleDict")["parameters"]["wallX"])
+
+
 def jet_time(run: Path) -> float:
-    """First time the surface 1 cm from the wall rises 3 cm above still water:
-    the up-rush of the impact (kinematics, so the same for every method)."""
+    """First time the surface at the gauge next to the wall (1 cm from it) rises
+    3 cm above still water: the up-rush of the impact (kinematics, so the same
+    for every method)."""
     locs, t, eta = read_probe_file(run / "postProcessing/gauges/0/eta")
-    k = int(np.argmin(np.abs(locs[:, 0] - WALL_GAUGE)))
+    k = int(np.argmax(locs[:, 0]))
     up = np.flatnonzero(np.nan_to_num(eta[:, k], nan=-1.0) > 0.03)
     return float(t[up[0]]) if len(up) else float("nan")
 
@@ -130,9 +141,10 @@ def wave_heights(run: Path):
         out[f"H at x = {x[k]:g} m"] = float(np.nanmax(eta[sel, k]) - np.nanmin(eta[sel, k]))
     ti = impact_time(run)
     before = (t > ti - 0.5) & (t <= ti)
-    near = [k for k in range(len(x)) if 0.05 <= WALL_X - x[k] <= 0.15]
+    wx = wall_x(run)
+    near = [k for k in range(len(x)) if 0.05 - 1e-9 <= wx - x[k] <= 0.15 + 1e-9]
     out["H_F"] = max(float(np.nanmax(eta[before, k]) - np.nanmin(eta[before, k])) for k in near)
-    k = int(np.argmin(np.abs(x - WALL_GAUGE)))
+    k = int(np.argmax(x))
     out["h_d"] = -float(np.nanmin(eta[before, k]))
     return out
 
@@ -169,7 +181,7 @@ def report() -> None:
         rows.append((m, d0, info.get("particles"), info.get("steps"), info["wall_s"], ms, info.get("failure"),
                      peaks, int(np.argmax(peaks)), y_max))
         fz.append((m, d0, [false_zeros(p[window, k], wet[window, k]) for k in range(4)],
-                   [false_zeros(p[window, k], wet[window, k], FULLY_COVERED) for k in range(4)],
+                   [false_zeros(p[window, k], wet[window, k], still_water_cover(wet)) for k in range(4)],
                    [submerged_samples(wet[window, k]) for k in range(4)]))
         try:
             waves.append((m, d0, wave_heights(run)))
@@ -177,7 +189,7 @@ def report() -> None:
             pass
         for ts, f in zip(SNAP_TSTAR, snapshot_files(run)):
             snapshot_png(f, RESULTS / f"snap_{run.name}_tstar{ts}.png", title=f"{m}, d0 = {d0:g} m, t* = {ts}",
-                         vmax=6000, xlim=(1.55, 1.86), ylim=(0.12, 0.33), size=12)
+                         vmax=6000, xlim=(wall_x(run) - 0.3, wall_x(run) + 0.01), ylim=(0.12, 0.33), size=12)
     for d0 in sorted({k[1] for k in traces}):
         fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True, dpi=110)
         for k, ax in enumerate(axes[::-1]):       # P4 on top
@@ -210,7 +222,7 @@ def report() -> None:
                      f"| {fail or '-'} |")
     lines += ["\n## False zero-pressure samples, t* = -1800 ... 2200\n",
               "p = 0 while the sensor's wall particle has at least 5 fluid neighbours (submerged, as in "
-              f"damBreakHu) or at least {FULLY_COVERED} (fully covered).\n",
+              "damBreakHu) or at least as many as P1 has under still water at t = 0 (fully covered; 8 here).\n",
               "| method | d0 [m] | P1 | P2 | P3 | P4 | fully covered: P1 / P2 / P3 / P4 | submerged samples P1-P4 |",
               "|---|---|---|---|---|---|---|---|"]
     lines += [f"| {m} | {d0:g} | " + " | ".join(map(str, z)) + f" | {' / '.join(map(str, c))} | {' / '.join(map(str, s))} |"
