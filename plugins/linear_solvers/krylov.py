@@ -8,6 +8,7 @@ import scipy.sparse.linalg as spla
 from sphfoam.interfaces import LinearSolver, SolveInfo, true_residual
 
 from .base import IterativeSettings
+from .cg_kernel import csr_arrays, jacobi_pcg
 
 
 def jacobi(A):
@@ -48,27 +49,33 @@ class PCGSettings(IterativeSettings):
 
 
 class JacobiPCG(LinearSolver):
-    """Conjugate gradients with a Jacobi preconditioner.
+    """Conjugate gradients with a Jacobi preconditioner, compiled (``cg_kernel``).
 
     The PPE matrix is symmetric except for the dummy-to-wall links (about 2 % in
-    ||A - A^T|| / ||A|| in the dam break), and CG converges on it in about 170
-    iterations at 5k unknowns, a third of BiCGStab's time (one product per
-    iteration instead of two). If CG does not reach the tolerance, BiCGStab
-    continues from its result, so a non-converged solve is never returned silently."""
+    ||A - A^T|| / ||A|| in the dam break), and CG converges on it in about 150
+    iterations at 5k unknowns, half of BiCGStab's time (one product per
+    iteration instead of two). If CG does not reach the tolerance, scipy's
+    BiCGStab continues from its result, so a non-converged solve is never
+    returned silently."""
     type_name = "pcg"
-    summary = "scipy CG, Jacobi preconditioner (BiCGStab fallback)"
+    summary = "Jacobi-preconditioned CG (numba; BiCGStab fallback)"
     Settings = PCGSettings
 
     def solve(self, A, b, x0):
         if A.shape[0] == 0:
             return np.zeros(0), SolveInfo(0, 0.0, True, self.type_name)
-        M, count, s = jacobi(A), IterationCounter(), self.settings
-        x, _ = spla.cg(A, b, x0=x0, rtol=s.tolerance, maxiter=s.maxIter, M=M, callback=count)
+        s = self.settings
+        A = A.tocsr()
+        x, iters, _ = jacobi_pcg(*csr_arrays(A), np.ascontiguousarray(b, dtype=np.float64),
+                                 np.ascontiguousarray(x0, dtype=np.float64), s.tolerance, s.maxIter)
         res = true_residual(A, x, b)
         name = self.type_name
         if not (np.isfinite(res) and res <= 10 * s.tolerance):
-            x, _ = spla.bicgstab(A, b, x0=x, rtol=s.tolerance, maxiter=s.maxIter, M=M, callback=count)
+            count = IterationCounter()
+            x, _ = spla.bicgstab(A, b, x0=np.nan_to_num(x), rtol=s.tolerance, maxiter=s.maxIter, M=jacobi(A),
+                                 callback=count)
+            iters += count.n
             res = true_residual(A, x, b)
             name = "pcg+bicgstab"
         ok = bool(np.isfinite(res) and res <= 10 * s.tolerance)
-        return x, SolveInfo(count.n, res, ok, name)
+        return x, SolveInfo(iters, res, ok, name)
