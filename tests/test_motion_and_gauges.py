@@ -174,3 +174,21 @@ def test_wall_clearance_keeps_the_fluid_off_a_slope(copy_case):
         rho = summation_density(nb.indptr, nb.j, nb.w, ps.m, nb.w0)
         peaks[clearance] = rho[ps.kind == FLUID].max() / 1000.0
     assert peaks["0.8"] < 1.05 < peaks["0.5"]
+
+
+def test_flip_through_calibration_trial_moves_the_sensors_with_the_wall(tmp_path):
+    import importlib.util
+
+    from conftest import TUTORIALS
+
+    spec = importlib.util.spec_from_file_location("flip_study", TUTORIALS / "flipThrough/study.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    case = load_case(study.trial_case(1.75, 0.08, 0.01, tmp_path / "trial"))
+    fos = {fo.name: fo.settings for fo in case.function_objects}
+    assert {x for x, _ in fos["wallPressure"].probeLocations} == {1.75}
+    assert {x for x, _ in fos["wallArray"].probeLocations} == {1.75}
+    assert min(y for _, y in fos["wallArray"].probeLocations) == pytest.approx(0.13)   # 1 cm above the shelf
+    assert max(fos["gauges"].locations) == pytest.approx(1.74)
+    walls = case.particle_dict.walls["flume"].points
+    assert walls[-2] == pytest.approx((1.75, 0.12)) and walls[2] == pytest.approx((1.2, 0.12))
