@@ -19,6 +19,14 @@ def _cmd_run(args) -> int:
     from .config.case import load_case
     from .runner import run_case
 
+    if args.threads is not None:
+        import numba
+
+        if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
+            print(f"Error: --threads {args.threads}: numba has 1 to {numba.config.NUMBA_NUM_THREADS} threads here "
+                  "(NUMBA_NUM_THREADS raises the limit)", file=sys.stderr)
+            return 2
+        numba.set_num_threads(args.threads)
     case = load_case(args.case)
     run_case(case, progress=False if args.no_progress else None)
     return 0
@@ -104,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a case")
     r.add_argument("case", type=Path)
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+    r.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="numba threads for the kernels (default: all cores; on 2 cores one thread was "
+                        "15-20 %% faster up to 5k particles, benchmarks/README.md)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a case without running it")
     c.add_argument("case", type=Path)

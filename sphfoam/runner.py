@@ -24,6 +24,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from .config.case import Case
@@ -221,7 +222,8 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     log(f"  kernel {case.kernel.type_name}, h = {case.setup.h:g} m; gradientCorrection "
         f"{case.correction.type_name}; sourceTerm {case.source.type_name}"
         + "".join(f" + {s.type_name}" for s in case.extra_sources)
-        + f"; freeSurface {case.free_surface.type_name}; PPE solver {case.solver.type_name}")
+        + f"; freeSurface {case.free_surface.type_name}; PPE solver {case.solver.type_name}; "
+        f"numba threads {numba.get_num_threads()}")
     for mo in case.motions:
         log(f"  moving wall: {mo.describe() or mo.type_name}")
     run = Run(case=case, ps=ps, t=t, step=step, start_time=t)

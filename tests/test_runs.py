@@ -272,3 +272,15 @@ def test_free_surface_probe_flags_the_dry_wall_and_not_the_wetted_bed(copy_case)
     assert len(t) > 1
     assert np.all(fs[:, 0] == 0) and np.all(p[1:, 0] > 0.9 * RHO0 * G * 1.04)  # p = 0 before step 1
     assert np.all(fs[1:, 1] == 1) and np.all(p[:, 1] == 0)  # the flag is set by step 1
+
+
+def test_run_threads_option_sets_and_logs_numba_threads(copy_case, capsys):
+    import numba
+
+    case = copy_case("hydrostatic", dict(SHORT))
+    assert main(["run", str(case), "--no-progress", "--threads", "1"]) == 0
+    assert "numba threads 1" in capsys.readouterr().out
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    too_many = numba.config.NUMBA_NUM_THREADS + 1
+    assert main(["run", str(case), "--threads", str(too_many)]) == 2
+    assert f"--threads {too_many}" in capsys.readouterr().err
