@@ -192,3 +192,6 @@ def test_flip_through_calibration_trial_moves_the_sensors_with_the_wall(tmp_path
     assert max(fos["gauges"].locations) == pytest.approx(1.74)
     walls = case.particle_dict.walls["flume"].points
     assert walls[-2] == pytest.approx((1.75, 0.12)) and walls[2] == pytest.approx((1.2, 0.12))
+    ramped = load_case(study.trial_case(1.85, 0.07, 0.01, tmp_path / "ramped", ramp=2, end=5.1))
+    assert ramped.control.endTime == 5.1
+    assert ramped.particle_dict.walls["paddle"].motion["rampPeriods"] == 2
