@@ -111,13 +111,15 @@ def calibration_table() -> None:
             continue
         info = json.loads((run / "summary.json").read_text())
         _, t, p, wet = pressures(run)
-        t0 = impact_time(run) - 200 * T_UNIT
+        # each trial ends just after its impacting crest: look for it in the last second
+        after = info["end_time"] - 1.0
+        t0 = impact_time(run, after) - 200 * T_UNIT
         window = np.abs((t - t0) / T_UNIT - 200) < 2000
         pk = p[window].max(axis=0) / (RHO * G * H_F)
         la, ta, pa = read_probe_file(run / "postProcessing/wallArray/0/p")
         wa = np.abs((ta - t0) / T_UNIT - 200) < 2000
         col = int(np.argmax(pa[wa].max(axis=0)))
-        w = wave_heights(run)
+        w = wave_heights(run, after)
         fz = [false_zeros(p[window, k], wet[window, k]) for k in range(4)]
         lines.append(f"| {info['wall']:g} | {info['shelf']:g} | {info.get('ramp', 1):g} | {info['method']} | "
                      f"{info['d0']:g} | {t0 + 200 * T_UNIT:.3f} | "
@@ -148,20 +150,20 @@ def wall_x(run: Path) -> float:
     return float(parse_file(run / "system/particleDict")["parameters"]["wallX"])
 
 
-def jet_time(run: Path) -> float:
-    """First time the surface at the gauge next to the wall (1 cm from it) rises
-    3 cm above still water: the up-rush of the impact (kinematics, so the same
-    for every method)."""
+def jet_time(run: Path, after: float = 0.0) -> float:
+    """First time after ``after`` that the surface at the gauge next to the wall
+    (1 cm from it) rises 3 cm above still water: the up-rush of the impact
+    (kinematics, so the same for every method)."""
     locs, t, eta = read_probe_file(run / "postProcessing/gauges/0/eta")
     k = int(np.argmax(locs[:, 0]))
-    up = np.flatnonzero(np.nan_to_num(eta[:, k], nan=-1.0) > 0.03)
+    up = np.flatnonzero((np.nan_to_num(eta[:, k], nan=-1.0) > 0.03) & (t > after))
     return float(t[up[0]]) if len(up) else float("nan")
 
 
-def impact_time(run: Path) -> float:
+def impact_time(run: Path, after: float = 0.0) -> float:
     """The largest pressure at P3 within 30 ms of the up-rush: t* = 200."""
     _, t, p, _ = pressures(run)
-    tj = jet_time(run)
+    tj = jet_time(run, after)
     near = np.flatnonzero(np.abs(t - tj) <= 0.03) if np.isfinite(tj) else np.arange(len(t))
     return float(t[near[np.argmax(p[near, 2])]])
 
@@ -201,7 +203,7 @@ def snapshot_files(run: Path) -> list[Path]:
     return sorted(snap.glob("postProcessing/snap/*/particles.vtu"), key=lambda f: float(f.parent.name))
 
 
-def wave_heights(run: Path):
+def wave_heights(run: Path, after: float = 0.0):
     """Incident wave height at the 0.3 and 0.5 m gauges (the first full period after
     the ramp); H_F, the largest crest-to-trough height at the gauges 5-15 cm from
     the wall in the half second before the impact; h_d, the depth below still
@@ -213,7 +215,7 @@ def wave_heights(run: Path):
     for xg in (0.3, 0.5):
         k = int(np.argmin(np.abs(x - xg)))
         out[f"H at x = {x[k]:g} m"] = float(np.nanmax(eta[sel, k]) - np.nanmin(eta[sel, k]))
-    ti = impact_time(run)
+    ti = impact_time(run, after)
     before = (t > ti - 0.5) & (t <= ti)
     wx = wall_x(run)
     near = [k for k in range(len(x)) if 0.05 - 1e-9 <= wx - x[k] <= 0.15 + 1e-9]
