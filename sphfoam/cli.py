@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     r.add_argument("--threads", type=int, default=None, metavar="N",
                    help="numba threads for the kernels (default: all cores; on 2 cores one thread was "
-                        "15-20 %% faster up to 5k particles, benchmarks/README.md)")
+                        "17-21 %% faster up to 5k particles, benchmarks/README.md)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a case without running it")
     c.add_argument("case", type=Path)
