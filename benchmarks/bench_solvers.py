@@ -80,7 +80,6 @@ def main() -> None:
     ap.add_argument("--max-iter", type=int, default=1000)
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
-    names = a.solvers
     print(f"numba threads: {os.environ.get('NUMBA_NUM_THREADS', 'default')}; tolerance {a.tolerance:g}; "
           f"best of {a.repeat}")
     print("| state | unknowns | nnz | solver | iterations | true residual | ms/solve |")
@@ -90,7 +89,7 @@ def main() -> None:
         solvers = make_solvers(a.solvers, a.tolerance, a.max_iter, case.setup)
         for run in solvers.values():     # warm-up (compilation, caches)
             run(A, b, x0)
-        best = {n: np.inf for n in names}
+        best = {n: np.inf for n in solvers}
         res = {}
         for _ in range(a.repeat):
             for n, run in solvers.items():

@@ -24,7 +24,8 @@ HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
 RESULTS = HERE / "results"
 METHODS = ["ISPH", "CISPH", "ISPH-HS", "CISPH-HS", "CISPH-HS-ASA"]
-RHO_G_H = 1000 * 9.81 * 0.12
+COLUMN_H = 0.12                     # initial water column height [m]
+RHO_G_H = 1000 * 9.81 * COLUMN_H
 EXP = {"t1": 0.348, "p1": 1576.9, "t2": 0.750, "p2": 1192.3}
 PAPER = {  # Khayyer, Gotoh & Shao (2009) §5.1 and Table 2 (CPU s/step, Core2Duo 2.4 GHz, d0 = 4 mm)
     "ISPH": (0.320, 3928.43, None, None, 0.842), "CISPH": (0.330, 4134.34, None, None, 0.875),
@@ -66,7 +67,7 @@ def fully_covered(run: Path) -> int:
     case = load_case(run)
     d0, support = case.particle_dict.d0, case.kernel.support
     left = np.flatnonzero((ps.kind == WALL) & (ps.x[:, 0] < d0 / 2) & (ps.x[:, 1] > support)
-                          & (ps.x[:, 1] < 0.12 - support))
+                          & (ps.x[:, 1] < COLUMN_H - support))
     return still_water_cover(ps.x, ps.kind, left, support)
 
 

@@ -137,7 +137,7 @@ def pressures(run: Path, start: str = "0"):
     return locs, t, p, wet
 
 
-def still_water_cover(wet) -> int:
+def p1_still_water_cover(wet) -> int:
     """Fluid neighbours of P1 at t = 0, under 4 cm of still water (more than a
     kernel support): a sensor with at least as many is fully covered."""
     return int(wet[0, 0])
@@ -257,7 +257,7 @@ def report() -> None:
         rows.append((m, d0, info.get("particles"), info.get("steps"), info["wall_s"], ms, info.get("failure"),
                      peaks, int(np.argmax(peaks)), y_max))
         fz.append((m, d0, [false_zeros(p[window, k], wet[window, k]) for k in range(4)],
-                   [false_zeros(p[window, k], wet[window, k], still_water_cover(wet)) for k in range(4)],
+                   [false_zeros(p[window, k], wet[window, k], p1_still_water_cover(wet)) for k in range(4)],
                    [submerged_samples(wet[window, k]) for k in range(4)]))
         try:
             waves.append((m, d0, wave_heights(run)))
