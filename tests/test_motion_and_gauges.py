@@ -190,6 +190,8 @@ def test_flip_through_calibration_trial_moves_the_sensors_with_the_wall(tmp_path
     assert {x for x, _ in fos["wallArray"].probeLocations} == {1.75}
     assert min(y for _, y in fos["wallArray"].probeLocations) == pytest.approx(0.13)   # 1 cm above the shelf
     assert max(fos["gauges"].locations) == pytest.approx(1.74)
+    assert case.control.endTime == pytest.approx(3.4)                               # one-period ramp + 1 period
+    assert case.particle_dict.walls["paddle"].motion["rampPeriods"] == 1
     walls = case.particle_dict.walls["flume"].points
     assert walls[-2] == pytest.approx((1.75, 0.12)) and walls[2] == pytest.approx((1.2, 0.12))
     ramped = load_case(study.trial_case(1.85, 0.07, 0.01, tmp_path / "ramped", ramp=2, end=5.1))

@@ -30,6 +30,7 @@ RUNS = HERE / "runs"
 RESULTS = HERE / "results"
 METHODS = ["ISPH", "CISPH", "ISPH-HS", "CISPH-HS", "CISPH-HS-ASA"]
 RHO, G, H_F, C_S = 1000.0, 9.81, 0.069, 1500.0
+PERIOD = 1.7                             # T of the incident wave [s]
 T_UNIT = H_F / C_S                       # one t* unit: 46 microseconds
 SNAP_TSTAR = (-800, 0, 200, 500)         # Fig. 21
 PROBES = ("P1", "P2", "P3", "P4")
@@ -60,7 +61,9 @@ def trial_case(wall: float, shelf: float, d0: float, dst: Path, ramp: float = 1,
     """Write a calibration trial's case at ``dst``: this flume with the wall at x =
     ``wall`` and ``shelf`` m of water on the shelf (the 1:5 slope lengthened or
     shortened to reach it); the sensors and gauges move with the wall. ``ramp``
-    is the paddle's ramp in periods, ``end`` the end time (default: the case's)."""
+    is the paddle's ramp in periods (the trials 1-13 used 1), ``end`` the end
+    time (default: one period after the ramp's end plus one period, so that the
+    first crest after the ramp impacts: 3.4 s with ramp 1, 5.1 s with ramp 2)."""
     if dst.exists():
         shutil.rmtree(dst)
     dst.mkdir(parents=True)
@@ -75,11 +78,9 @@ def trial_case(wall: float, shelf: float, d0: float, dst: Path, ramp: float = 1,
     ctl.write_text(text)
     edits = {"system/particleDict": {"wallX": f"{wall:g}", "shelfY": f"{shelf_y:g}",
                                      "slopeEnd": f"{0.6 + 5 * shelf_y:g}", "d0": f"{d0:g}", "paddleFoot": f"{d0 / 2:g}"},
-             "system/controlDict": {"maxDeltaT": f"{MAX_DT.get(d0, 3.5e-4):g}"}}
-    if ramp != 1:
-        edits["system/particleDict"]["rampPeriods"] = f"{ramp:g}"
-    if end:
-        edits["system/controlDict"]["endTime"] = f"{end:g}"
+             "system/controlDict": {"maxDeltaT": f"{MAX_DT.get(d0, 3.5e-4):g}",
+                                    "endTime": f"{end or PERIOD * (ramp + 1):g}"}}
+    edits["system/particleDict"]["rampPeriods"] = f"{ramp:g}"
     for rel, entries in edits.items():
         for key, value in entries.items():
             set_entry(dst / rel, key, value)
@@ -111,8 +112,7 @@ def calibration_table() -> None:
             continue
         info = json.loads((run / "summary.json").read_text())
         _, t, p, wet = pressures(run)
-        # each trial ends just after its impacting crest: look for it in the last second
-        after = info["end_time"] - 1.0
+        after = impacting_crest_start(run)
         t0 = impact_time(run, after) - 200 * T_UNIT
         window = np.abs((t - t0) / T_UNIT - 200) < 2000
         pk = p[window].max(axis=0) / (RHO * G * H_F)
@@ -150,6 +150,22 @@ def wall_x(run: Path) -> float:
     return float(parse_file(run / "system/particleDict")["parameters"]["wallX"])
 
 
+def ramp_periods(run: Path) -> float:
+    """The paddle's ramp in periods (particleDict, the paddle's motion)."""
+    from sphfoam.config.foamdict import parse_file
+
+    return float(parse_file(run / "system/particleDict")["walls"]["paddle"]["motion"]["rampPeriods"])
+
+
+def impacting_crest_start(run: Path) -> float:
+    """Each run ends just after its impacting crest (the first after the ramp; the
+    earlier, smaller crests strike the wall too): seek the impact in the last
+    second of the run."""
+    from sphfoam.config.foamdict import parse_file
+
+    return float(parse_file(run / "system/controlDict")["endTime"]) - 1.0
+
+
 def jet_time(run: Path, after: float = 0.0) -> float:
     """First time after ``after`` that the surface at the gauge next to the wall
     (1 cm from it) rises 3 cm above still water: the up-rush of the impact
@@ -176,7 +192,7 @@ def snapshots(d0: float, methods) -> None:
         run = run_dir(m, d0)
         if not (run / "postProcessing/wallPressure/0/p").is_file():
             continue
-        t0 = impact_time(run) - 200 * T_UNIT
+        t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
         times = [t0 + ts * T_UNIT for ts in SNAP_TSTAR]
         dirs = sorted((float(d.name), d) for d in run.iterdir()
                       if d.is_dir() and (d / "particles.vtu").is_file() and float(d.name) < times[0])
@@ -203,19 +219,20 @@ def snapshot_files(run: Path) -> list[Path]:
     return sorted(snap.glob("postProcessing/snap/*/particles.vtu"), key=lambda f: float(f.parent.name))
 
 
-def wave_heights(run: Path, after: float = 0.0):
+def wave_heights(run: Path, after: float | None = None):
     """Incident wave height at the 0.3 and 0.5 m gauges (the first full period after
-    the ramp); H_F, the largest crest-to-trough height at the gauges 5-15 cm from
+    the ramp; the reflection from the wall is in it too); H_F, the largest crest-to-trough height at the gauges 5-15 cm from
     the wall in the half second before the impact; h_d, the depth below still
     water of the trough at the gauge next to the wall in that half second."""
     locs, t, eta = read_probe_file(run / "postProcessing/gauges/0/eta")
     x = locs[:, 0]
     out = {}
-    sel = (t > 1.7) & (t < 3.4)
+    ramp = ramp_periods(run)
+    sel = (t > PERIOD * ramp) & (t < PERIOD * (ramp + 1))
     for xg in (0.3, 0.5):
         k = int(np.argmin(np.abs(x - xg)))
         out[f"H at x = {x[k]:g} m"] = float(np.nanmax(eta[sel, k]) - np.nanmin(eta[sel, k]))
-    ti = impact_time(run, after)
+    ti = impact_time(run, impacting_crest_start(run) if after is None else after)
     before = (t > ti - 0.5) & (t <= ti)
     wx = wall_x(run)
     near = [k for k in range(len(x)) if 0.05 - 1e-9 <= wx - x[k] <= 0.15 + 1e-9]
@@ -244,7 +261,7 @@ def report() -> None:
         m, d0 = info["method"], info["d0"]
         locs, t, p, wet = pressures(run)
         pstar = p / (RHO * G * H_F)
-        t0 = impact_time(run) - 200 * T_UNIT
+        t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
         tstar = (t - t0) / T_UNIT
         traces[(m, d0)] = (tstar, pstar)
         window = np.abs(tstar - 200) < 2000   # the flip-through, t* = -1800 ... 2200
@@ -327,8 +344,8 @@ def main() -> None:
     c.add_argument("--shelf", type=float, default=0.07, help="water depth on the shelf [m]")
     c.add_argument("--method", default="CISPH-HS", choices=METHODS)
     c.add_argument("--d0", type=float, default=0.005)
-    c.add_argument("--ramp", type=float, default=1, help="paddle ramp in periods")
-    c.add_argument("--end", type=float, default=None, help="end time [s] (default: the case's)")
+    c.add_argument("--ramp", type=float, default=1, help="paddle ramp in periods (default 1, as trials 1-13; the case: 2)")
+    c.add_argument("--end", type=float, default=None, help="end time [s] (default: (ramp + 1) periods)")
     sub.add_parser("calibration", help="print the table of the calibration trials")
     a = ap.parse_args()
     if a.cmd == "run":
