@@ -103,3 +103,30 @@ def test_compressed_block_gets_positive_pressure():
         p, info = solver.solve(A, -b[rows], np.zeros(len(rows)))
         assert info.converged
         assert p.min() > 0, src.__name__
+
+
+def test_density_relaxation_is_a_fraction_of_eq8_with_its_sign():
+    """The optional densityRelaxation addition pushes the way Eq. 8 does: a
+    compressed particle (rho* > rho0) gets b < 0, i.e. more pressure."""
+    from sphfoam_plugins.source_terms.density_relaxation import DensityRelaxationSource
+
+    rho_star = RHO0 * np.array([1.05, 1.0, 0.95])
+    st = StepState(t=0.0, dt=1e-3, x=np.zeros((3, 2)), x_star=None, u=None, u_star=None, rho=rho_star,
+                   rho_star=rho_star, m=np.ones(3), kind=np.zeros(3, np.int64), nbr=None, rho0=RHO0,
+                   d0=D0, h=1.2 * D0)
+    ctx = setup_ctx(D0)
+    b8 = DensityInvariantSource(DensityInvariantSource.Settings(), ctx).source(st)
+    relax = DensityRelaxationSource(DensityRelaxationSource.Settings(gamma=0.05), ctx).source(st)
+    assert relax[0] < 0 < relax[2] and relax[1] == 0
+    assert np.allclose(relax, 0.05 * b8)
+
+
+def test_density_relaxation_needs_a_gamma_in_range():
+    import pydantic
+    import pytest
+
+    from sphfoam_plugins.source_terms.density_relaxation import DensityRelaxationSource
+
+    for bad in ({}, {"gamma": 0}, {"gamma": 1.5}):
+        with pytest.raises(pydantic.ValidationError):
+            DensityRelaxationSource.Settings(**bad)

@@ -2,6 +2,7 @@
 from sphfoam import hookimpl
 
 from .density_invariant import DensityInvariantSource
+from .density_relaxation import DensityRelaxationSource
 from .higher_order import HigherOrderSource
 from .sinusoidal import SinusoidalSource
 
@@ -9,5 +10,6 @@ from .sinusoidal import SinusoidalSource
 @hookimpl
 def sphfoam_register(registry):
     registry.add(DensityInvariantSource)
+    registry.add(DensityRelaxationSource)
     registry.add(HigherOrderSource)
     registry.add(SinusoidalSource)
