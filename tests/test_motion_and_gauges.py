@@ -197,3 +197,6 @@ def test_flip_through_calibration_trial_moves_the_sensors_with_the_wall(tmp_path
     ramped = load_case(study.trial_case(1.85, 0.07, 0.01, tmp_path / "ramped", ramp=2, end=5.1))
     assert ramped.control.endTime == 5.1
     assert ramped.particle_dict.walls["paddle"].motion["rampPeriods"] == 2
+    assert ramped.extra_sources == []
+    relaxed = load_case(study.trial_case(1.85, 0.07, 0.01, tmp_path / "relaxed", ramp=2, relax=0.001))
+    assert [(s.type_name, s.settings.gamma) for s in relaxed.extra_sources] == [("densityRelaxation", 0.001)]
