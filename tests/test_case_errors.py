@@ -9,7 +9,7 @@ CASES = [
      ["system/controlDict", "syntax error", "expected ';'"]),
     ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; sourceTerm { type divergance; }",
      ["system/sphSchemes", "sourceTerm.type", "Unknown sourceTerm type 'divergance'",
-      "densityInvariant higherOrder sinusoidal"]),
+      "densityInvariant densityRelaxation higherOrder sinusoidal"]),
     ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-XS;",
      ["system/sphSchemes", "'method'", "CISPH-HS-ASA"]),
     ("system/controlDict", "maxCo           0.1;", "maxCO           0.1;",
