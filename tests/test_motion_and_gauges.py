@@ -200,3 +200,7 @@ def test_flip_through_calibration_trial_moves_the_sensors_with_the_wall(tmp_path
     assert ramped.extra_sources == []
     relaxed = load_case(study.trial_case(1.85, 0.07, 0.01, tmp_path / "relaxed", ramp=2, relax=0.001))
     assert [(s.type_name, s.settings.gamma) for s in relaxed.extra_sources] == [("densityRelaxation", 0.001)]
+    milder = load_case(study.trial_case(2.1, 0.08, 0.01, tmp_path / "milder", ramp=2, slope=10))
+    assert milder.particle_dict.walls["flume"].points[2] == pytest.approx((1.8, 0.12))   # 1:10 from x = 0.6 m
+    with pytest.raises(ValueError, match="behind the wall"):
+        study.trial_case(1.75, 0.07, 0.01, tmp_path / "bad", slope=10)
