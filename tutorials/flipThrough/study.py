@@ -62,19 +62,21 @@ def trial_case(wall: float, shelf: float, d0: float, dst: Path, ramp: float = 1,
     """Write a calibration trial's case at ``dst``: this flume with the wall at x =
     ``wall`` and ``shelf`` m of water on the shelf (the 1:``slope`` slope from
     x = 0.6 m lengthened or shortened to reach it); the sensors and gauges move
-    with the wall. ``ramp``
-    is the paddle's ramp in periods (the trials 1-13 used 1), ``end`` the end
-    time (default: one period after the ramp's end plus one period, so that the
-    first crest after the ramp impacts: 3.4 s with ramp 1, 5.1 s with ramp 2).
-    ``relax`` > 0 adds a ``densityRelaxation`` source with that gamma (not in the
-    paper; README, step 18)."""
+    with the wall. ``ramp`` is the paddle's ramp in periods (trials 1-13 used 1),
+    ``end`` the end time (default: ramp + 1 periods, so that the first full crest
+    after the ramp impacts: 3.4 s with ramp 1, 5.1 s with ramp 2). ``relax`` > 0
+    adds a ``densityRelaxation`` source with that gamma (not in the paper;
+    README, step 18)."""
+    shelf_y = 0.2 - shelf
+    if 0.6 + slope * shelf_y >= wall:
+        raise ValueError(f"a 1:{slope:g} slope reaches the shelf at x = {0.6 + slope * shelf_y:g} m, "
+                         f"behind the wall at {wall:g} m")
     if dst.exists():
         shutil.rmtree(dst)
     dst.mkdir(parents=True)
     for sub in ("system", "constant"):
         shutil.copytree(HERE / sub, dst / sub)
     ctl = dst / "system/controlDict"
-    shelf_y = 0.2 - shelf
     text = ctl.read_text().replace(f"({wall_x(HERE):g} ", f"({wall:g} ")
     text = text.replace(f"({wall:g} 0.14 0)", f"({wall:g} {shelf_y + 0.01:g} 0)")   # 1 cm above the shelf
     gauges = " ".join(f"{v:g}" for v in (0.3, 0.5, 1.0, wall - 0.3, wall - 0.15, wall - 0.1, wall - 0.05, wall - 0.01))
@@ -88,9 +90,6 @@ def trial_case(wall: float, shelf: float, d0: float, dst: Path, ramp: float = 1,
     for rel, entries in edits.items():
         for key, value in entries.items():
             set_entry(dst / rel, key, value)
-    if 0.6 + slope * shelf_y >= wall:
-        raise ValueError(f"a 1:{slope:g} slope reaches the shelf at x = {0.6 + slope * shelf_y:g} m, "
-                         f"behind the wall at {wall:g} m")
     if relax:
         schemes = dst / "system/sphSchemes"
         schemes.write_text(schemes.read_text() + "\n// calibration trial: a fraction of Eq. 8 added to the source\n"
