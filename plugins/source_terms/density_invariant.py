@@ -9,6 +9,11 @@ from __future__ import annotations
 from sphfoam.interfaces import PluginSettings, SourceTerm
 
 
+def eq8_source(rho0: float, rho_star, dt: float):
+    """(rho0 - rho*) / (rho0 dt^2), Eq. 8's right-hand side."""
+    return (rho0 - rho_star) / (rho0 * dt ** 2)
+
+
 class DensityInvariantSettings(PluginSettings):
     type: str = "densityInvariant"
 
@@ -19,4 +24,4 @@ class DensityInvariantSource(SourceTerm):
     Settings = DensityInvariantSettings
 
     def source(self, state):
-        return (state.rho0 - state.rho_star) / (state.rho0 * state.dt ** 2)
+        return eq8_source(state.rho0, state.rho_star, state.dt)

@@ -15,6 +15,8 @@ from pydantic import Field
 
 from sphfoam.interfaces import PluginSettings, SourceTerm
 
+from .density_invariant import eq8_source
+
 
 class DensityRelaxationSettings(PluginSettings):
     type: str = "densityRelaxation"
@@ -28,4 +30,4 @@ class DensityRelaxationSource(SourceTerm):
     Settings = DensityRelaxationSettings
 
     def source(self, state):
-        return self.settings.gamma * (state.rho0 - state.rho_star) / (state.rho0 * state.dt ** 2)
+        return self.settings.gamma * eq8_source(state.rho0, state.rho_star, state.dt)
