@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -19,14 +20,17 @@ def _cmd_run(args) -> int:
     from .config.case import load_case
     from .runner import run_case
 
-    if args.threads is not None:
+    threads = args.threads
+    if threads is None and "NUMBA_NUM_THREADS" not in os.environ:
+        threads = 1   # serial unless asked, as OpenFOAM runs are (--threads, benchmarks/README.md)
+    if threads is not None:
         import numba
 
-        if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
-            print(f"Error: --threads {args.threads}: numba has 1 to {numba.config.NUMBA_NUM_THREADS} threads here "
+        if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+            print(f"Error: --threads {threads}: numba has 1 to {numba.config.NUMBA_NUM_THREADS} threads here "
                   "(NUMBA_NUM_THREADS raises the limit)", file=sys.stderr)
             return 2
-        numba.set_num_threads(args.threads)
+        numba.set_num_threads(threads)
     case = load_case(args.case)
     run_case(case, progress=False if args.no_progress else None)
     return 0
@@ -113,8 +117,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("case", type=Path)
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     r.add_argument("--threads", type=int, default=None, metavar="N",
-                   help="numba threads for the kernels (default: all cores; on 2 cores one thread was "
-                        "17-21 %% faster up to 5k particles, benchmarks/README.md)")
+                   help="numba threads for the kernels (default: 1, or NUMBA_NUM_THREADS if set; on 2 idle "
+                        "cores 2 threads were 13 %% faster at 5k particles and 4x slower with another "
+                        "process on the second core, benchmarks/README.md)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a case without running it")
     c.add_argument("case", type=Path)

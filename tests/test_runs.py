@@ -274,13 +274,17 @@ def test_free_surface_probe_flags_the_dry_wall_and_not_the_wetted_bed(copy_case)
     assert np.all(fs[1:, 1] == 1) and np.all(p[:, 1] == 0)  # the flag is set by step 1
 
 
-def test_run_threads_option_sets_and_logs_numba_threads(copy_case, capsys):
+def test_run_threads_option_sets_and_logs_numba_threads(copy_case, capsys, monkeypatch):
     import numba
 
     case = copy_case("hydrostatic", dict(SHORT))
-    assert main(["run", str(case), "--no-progress", "--threads", "1"]) == 0
+    most = numba.config.NUMBA_NUM_THREADS
+    assert main(["run", str(case), "--no-progress", "--threads", str(most)]) == 0
+    assert f"numba threads {most}" in capsys.readouterr().out
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    assert main(["run", str(case), "--no-progress"]) == 0   # serial by default, as OpenFOAM
     assert "numba threads 1" in capsys.readouterr().out
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    too_many = numba.config.NUMBA_NUM_THREADS + 1
+    numba.set_num_threads(most)
+    too_many = most + 1
     assert main(["run", str(case), "--threads", str(too_many)]) == 2
     assert f"--threads {too_many}" in capsys.readouterr().err
