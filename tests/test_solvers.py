@@ -9,7 +9,7 @@ from conftest import setup_ctx
 from test_ppe import D0, _setup
 
 
-@pytest.mark.parametrize("name", ["direct", "bicgstab", "pcg", "amg"])
+@pytest.mark.parametrize("name", ["direct", "bicgstab", "pcg", "amg", "twoLevelPcg"])
 def test_solver_reaches_tolerance_and_reports_true_residual(name):
     k, x, nbr, m, rho = _setup(n=30, jitter=0.15)
     link = np.arange(len(x))
@@ -23,7 +23,7 @@ def test_solver_reaches_tolerance_and_reports_true_residual(name):
     assert info.converged and info.residual == pytest.approx(true, rel=1e-6, abs=1e-15)
     assert true < 1e-7
     # a limit of one iteration cannot converge: it is reported, not hidden
-    if name in ("bicgstab", "pcg", "amg"):
+    if name in ("bicgstab", "pcg", "amg", "twoLevelPcg"):
         s1 = cls(cls.Settings(type=name, tolerance=1e-12, maxIter=1), setup_ctx(D0))
         _, info1 = s1.solve(A, b, np.zeros_like(b))
         assert not info1.converged and info1.residual > 1e-12
@@ -47,3 +47,67 @@ def test_compiled_cg_follows_scipy_cg_iteration_for_iteration():
     assert iters == count[0] and iters > 10
     assert res <= 1e-9 and np.linalg.norm(b - A @ xs) / np.linalg.norm(b) == pytest.approx(res, rel=1e-6)
     assert np.allclose(xs, ref, rtol=0, atol=1e-8 * np.abs(ref).max())
+
+
+def _ppe(n):
+    k, x, nbr, m, rho = _setup(n=n, jitter=0.15)
+    top = x[:, 1] > (n - 2.5) * D0
+    A, rows = assemble_ppe(nbr, m, rho, np.arange(len(x)), ~top, eta2=0.01 * (1.2 * D0) ** 2)
+    return A.tocsr()
+
+
+def test_two_level_coarse_matrix_and_coarse_solve_are_exact():
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from sphfoam_plugins.linear_solvers.cg_kernel import csr_arrays
+    from sphfoam_plugins.linear_solvers.two_level import coarse_factors
+    from sphfoam_plugins.linear_solvers.two_level_kernel import galerkin_coarse, lu_solve, strong_aggregates
+
+    A = _ppe(30)
+    arrays = csr_arrays(A)
+    agg, nc = strong_aggregates(*arrays, 0.25)
+    sizes = np.bincount(agg, minlength=nc)
+    assert agg.min() == 0 and agg.max() == nc - 1 and sizes.min() >= 1
+    assert 4 <= len(agg) / nc <= 16          # aggregates of a few strongly linked neighbours
+    Z = sp.csr_matrix((np.ones(len(agg)), (np.arange(len(agg)), agg)), shape=(len(agg), nc))
+    e_ptr, e_ind, e_val = galerkin_coarse(*arrays, agg, nc)
+    E = sp.csr_matrix((e_val, e_ind, e_ptr), shape=(nc, nc))
+    assert abs(E - Z.T @ A @ Z).max() <= 1e-12 * abs(E).max()
+    rhs = np.random.default_rng(3).normal(size=nc)
+    out = np.empty(nc)
+    lu_solve(*coarse_factors(*arrays, agg, nc), rhs, out)
+    assert np.allclose(out, spla.spsolve(E.tocsc(), rhs), rtol=1e-10, atol=0)
+
+
+def test_two_level_cg_iterations_stay_flat_where_jacobi_cg_grows():
+    from sphfoam_plugins.linear_solvers.cg_kernel import csr_arrays, jacobi_pcg
+    from sphfoam_plugins.linear_solvers.two_level import coarse_factors
+    from sphfoam_plugins.linear_solvers.two_level_kernel import strong_aggregates, two_level_pcg
+
+    its = {}
+    for n in (20, 60):
+        A = _ppe(n)
+        arrays = csr_arrays(A)
+        b = np.random.default_rng(n).normal(size=A.shape[0])
+        x0 = np.zeros_like(b)
+        _, its["jacobi", n], _ = jacobi_pcg(*arrays, b, x0, 1e-8, 5000)
+        agg, nc = strong_aggregates(*arrays, 0.25)
+        xs, its["two", n], res = two_level_pcg(*arrays, b, x0, agg, coarse_factors(*arrays, agg, nc), 1e-8, 5000)
+        assert res <= 1e-8 and np.linalg.norm(b - A @ xs) / np.linalg.norm(b) == pytest.approx(res, rel=1e-6)
+    assert its["jacobi", 60] > 2 * its["jacobi", 20]      # Jacobi-CG grows with the problem
+    assert its["two", 60] < 1.5 * its["two", 20]           # the coarse correction keeps it flat
+    assert its["two", 60] < its["jacobi", 60] / 4, its
+
+
+def test_two_level_falls_back_when_the_coarse_matrix_is_singular():
+    import scipy.sparse as sp
+
+    cls = get_registry().get("linearSolver", "twoLevelPcg")
+    solver = cls(cls.Settings(type="twoLevelPcg", strength=0.0, tolerance=1e-10), setup_ctx(D0))
+    A = sp.csr_matrix(np.array([[3.0, -1.0], [-1.0, -1.0]]))   # one aggregate: E = sum of A = 0, det A = -4
+    assert abs(A.sum()) < 1e-15
+    b = np.array([1.0, 2.0])
+    xs, info = solver.solve(A, b, np.zeros(2))
+    assert info.solver.startswith("pcg") and info.converged
+    assert np.allclose(A @ xs, b)

@@ -68,14 +68,20 @@ class JacobiPCG(LinearSolver):
         A = A.tocsr()
         x, iters, _ = jacobi_pcg(*csr_arrays(A), np.ascontiguousarray(b, dtype=np.float64),
                                  np.ascontiguousarray(x0, dtype=np.float64), s.tolerance, s.maxIter)
+        return bicgstab_fallback(A, b, x, iters, s, self.type_name)
+
+
+def bicgstab_fallback(A, b, x, iters: int, s: IterativeSettings, name: str):
+    """Check a CG result's true residual; if it misses the tolerance, let scipy's
+    Jacobi-BiCGStab continue from it, so that a non-converged solve is never
+    returned silently."""
+    res = true_residual(A, x, b)
+    if not (np.isfinite(res) and res <= 10 * s.tolerance):
+        count = IterationCounter()
+        x, _ = spla.bicgstab(A, b, x0=np.nan_to_num(x), rtol=s.tolerance, maxiter=s.maxIter, M=jacobi(A),
+                             callback=count)
+        iters += count.n
         res = true_residual(A, x, b)
-        name = self.type_name
-        if not (np.isfinite(res) and res <= 10 * s.tolerance):
-            count = IterationCounter()
-            x, _ = spla.bicgstab(A, b, x0=np.nan_to_num(x), rtol=s.tolerance, maxiter=s.maxIter, M=jacobi(A),
-                                 callback=count)
-            iters += count.n
-            res = true_residual(A, x, b)
-            name = "pcg+bicgstab"
-        ok = bool(np.isfinite(res) and res <= 10 * s.tolerance)
-        return x, SolveInfo(iters, res, ok, name)
+        name = f"{name}+bicgstab"
+    ok = bool(np.isfinite(res) and res <= 10 * s.tolerance)
+    return x, SolveInfo(iters, res, ok, name)

@@ -1,0 +1,205 @@
+"""numba kernels of the two-level CG (``two_level.py``): strength-based greedy
+aggregation, the Galerkin coarse matrix Z^T A Z, sparse triangular solves with
+SuperLU's factors, and the preconditioned CG loop itself.
+
+Z is the piecewise-constant prolongation: Z[i, a] = 1 when unknown i belongs to
+aggregate a. The preconditioner is additive,
+
+    M^-1 r = D^-1 r + Z E^-1 Z^T r,   E = Z^T A Z,
+
+Jacobi on the fine level plus an exact solve on the aggregates, which removes
+the smooth error components that make Jacobi-CG's iteration count grow with N.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from .cg_kernel import csr_diagonal, csr_matvec
+
+
+@nb.njit(cache=True)
+def _strongest(indptr, indices, data, i):
+    m = 0.0
+    for k in range(indptr[i], indptr[i + 1]):
+        if indices[k] != i and abs(data[k]) > m:
+            m = abs(data[k])
+    return m
+
+
+@nb.njit(cache=True)
+def strong_aggregates(indptr, indices, data, theta):
+    """Greedy aggregation over strong links (|a_ij| >= theta max_k |a_ik|, k != i).
+
+    Pass 1 makes every unknown whose strong neighbours are all free the root of a
+    new aggregate with them; pass 2 puts each leftover into the aggregate of its
+    strongest aggregated neighbour; what is still left (no strong link at all)
+    becomes an aggregate of its own. Returns (agg, number of aggregates)."""
+    n = indptr.shape[0] - 1
+    agg = np.full(n, -1, dtype=np.int64)
+    nc = 0
+    for i in range(n):
+        if agg[i] >= 0:
+            continue
+        cut = theta * _strongest(indptr, indices, data, i)
+        free = True
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if j != i and abs(data[k]) >= cut and agg[j] >= 0:
+                free = False
+                break
+        if not free:
+            continue
+        agg[i] = nc
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if j != i and abs(data[k]) >= cut:
+                agg[j] = nc
+        nc += 1
+    for i in range(n):
+        if agg[i] >= 0:
+            continue
+        best, to = -1.0, -1
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if j != i and agg[j] >= 0 and abs(data[k]) > best:
+                best, to = abs(data[k]), agg[j]
+        if to >= 0:
+            agg[i] = to
+    for i in range(n):
+        if agg[i] < 0:
+            agg[i] = nc
+            nc += 1
+    return agg, nc
+
+
+@nb.njit(cache=True)
+def galerkin_coarse(indptr, indices, data, agg, nc):
+    """E = Z^T A Z as CSR arrays (indptr, indices, data): entry (a, b) is the sum
+    of a_ij over i in aggregate a and j in aggregate b."""
+    n = agg.shape[0]
+    start = np.zeros(nc + 1, dtype=np.int64)
+    for i in range(n):
+        start[agg[i] + 1] += 1
+    for a in range(nc):
+        start[a + 1] += start[a]
+    members = np.empty(n, dtype=np.int64)
+    fill = start[:-1].copy()
+    for i in range(n):
+        members[fill[agg[i]]] = i
+        fill[agg[i]] += 1
+    e_ptr = np.zeros(nc + 1, dtype=np.int64)
+    e_ind = np.empty(indices.shape[0], dtype=np.int64)
+    e_val = np.empty(indices.shape[0])
+    where = np.full(nc, -1, dtype=np.int64)   # position of column b in the current row
+    p = 0
+    for a in range(nc):
+        row0 = p
+        for m in range(start[a], start[a + 1]):
+            i = members[m]
+            for k in range(indptr[i], indptr[i + 1]):
+                b = agg[indices[k]]
+                if where[b] < row0:
+                    where[b] = p
+                    e_ind[p] = b
+                    e_val[p] = data[k]
+                    p += 1
+                else:
+                    e_val[where[b]] += data[k]
+        e_ptr[a + 1] = p
+    return e_ptr, e_ind[:p].copy(), e_val[:p].copy()
+
+
+@nb.njit(cache=True)
+def lu_solve(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, rhs, out):
+    """Solve E y = rhs with SuperLU's factors Pr E Pc = L U (L, U in CSC, L unit
+    lower triangular): w = U^-1 L^-1 Pr rhs, y = Pc w."""
+    nc = rhs.shape[0]
+    w = np.empty(nc)
+    for i in range(nc):
+        w[perm_r[i]] = rhs[i]
+    for j in range(nc):                      # L w' = w, column by column
+        wj = w[j]
+        if wj != 0.0:
+            for k in range(l_ptr[j], l_ptr[j + 1]):
+                r = l_ind[k]
+                if r > j:
+                    w[r] -= l_val[k] * wj
+    for j in range(nc - 1, -1, -1):          # U w'' = w'
+        d = 0.0
+        for k in range(u_ptr[j], u_ptr[j + 1]):
+            if u_ind[k] == j:
+                d += u_val[k]
+        w[j] /= d
+        wj = w[j]
+        if wj != 0.0:
+            for k in range(u_ptr[j], u_ptr[j + 1]):
+                r = u_ind[k]
+                if r < j:
+                    w[r] -= u_val[k] * wj
+    for i in range(nc):
+        out[i] = w[perm_c[i]]
+
+
+@nb.njit(cache=True)
+def _precondition(r, dinv, agg, rc, ec, factors, z):
+    rc[:] = 0.0
+    for i in range(r.shape[0]):
+        rc[agg[i]] += r[i]
+    l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c = factors
+    lu_solve(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, rc, ec)
+    for i in range(r.shape[0]):
+        z[i] = dinv[i] * r[i] + ec[agg[i]]
+
+
+@nb.njit(cache=True)
+def two_level_pcg(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
+    """CG on A x = b from x0 with M^-1 = D^-1 + Z E^-1 Z^T; the same stopping rule
+    as ``jacobi_pcg``. Returns (x, iterations, ||b - A x|| / ||b||)."""
+    n = b.shape[0]
+    x = x0.copy()
+    bnorm = np.sqrt(np.dot(b, b))
+    if bnorm == 0.0:
+        return np.zeros(n), 0, 0.0
+    d = csr_diagonal(indptr, indices, data)
+    dinv = np.empty(n)
+    for i in range(n):
+        dinv[i] = 1.0 / d[i] if d[i] != 0.0 else 1.0
+    nc = factors[6].shape[0]
+    rc = np.empty(nc)
+    ec = np.empty(nc)
+    r = np.empty(n)
+    csr_matvec(indptr, indices, data, x, r)
+    for i in range(n):
+        r[i] = b[i] - r[i]
+    rnorm = np.sqrt(np.dot(r, r))
+    if rnorm <= rtol * bnorm:
+        return x, 0, rnorm / bnorm
+    z = np.empty(n)
+    _precondition(r, dinv, agg, rc, ec, factors, z)
+    p = z.copy()
+    rz = np.dot(r, z)
+    q = np.empty(n)
+    it = 0
+    while it < maxiter:
+        it += 1
+        csr_matvec(indptr, indices, data, p, q)
+        pq = np.dot(p, q)
+        if pq == 0.0 or not np.isfinite(pq):
+            break
+        alpha = rz / pq
+        rr = 0.0
+        for i in range(n):
+            x[i] += alpha * p[i]
+            r[i] -= alpha * q[i]
+            rr += r[i] * r[i]
+        rnorm = np.sqrt(rr)
+        if rnorm <= rtol * bnorm:
+            break
+        _precondition(r, dinv, agg, rc, ec, factors, z)
+        rz_new = np.dot(r, z)
+        beta = rz_new / rz
+        rz = rz_new
+        for i in range(n):
+            p[i] = z[i] + beta * p[i]
+    return x, it, rnorm / bnorm
