@@ -30,6 +30,18 @@ def csr_matvec(indptr, indices, data, x, out):
         out[i] = s
 
 
+@nb.njit(cache=True, parallel=True)
+def csr_matvec_rows(indptr, indices, data, x, out):
+    """``csr_matvec`` with the rows shared among numba's threads; each row's sum
+    runs in the same order, so the result does not depend on the thread count."""
+    n = indptr.shape[0] - 1
+    for i in nb.prange(n):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        out[i] = s
+
+
 @nb.njit(cache=True)
 def csr_diagonal(indptr, indices, data):
     n = indptr.shape[0] - 1

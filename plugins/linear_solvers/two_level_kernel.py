@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cg_kernel import csr_diagonal, csr_matvec
+from .cg_kernel import csr_diagonal, csr_matvec_rows
 
 
 @nb.njit(cache=True)
@@ -169,7 +169,7 @@ def two_level_pcg(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
     rc = np.empty(nc)
     ec = np.empty(nc)
     r = np.empty(n)
-    csr_matvec(indptr, indices, data, x, r)
+    csr_matvec_rows(indptr, indices, data, x, r)
     for i in range(n):
         r[i] = b[i] - r[i]
     rnorm = np.sqrt(np.dot(r, r))
@@ -183,7 +183,7 @@ def two_level_pcg(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
     it = 0
     while it < maxiter:
         it += 1
-        csr_matvec(indptr, indices, data, p, q)
+        csr_matvec_rows(indptr, indices, data, p, q)
         pq = np.dot(p, q)
         if pq == 0.0 or not np.isfinite(pq):
             break
