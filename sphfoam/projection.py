@@ -37,7 +37,7 @@ from .operators.laplacian import assemble_ppe
 from .operators.pressure_gradient import pressure_acceleration
 from .operators.viscosity import viscous_acceleration
 from .particles import DUMMY, FLUID, ParticleSet
-from .timestep import choose_dt
+from .timestep import choose_dt, landing_step
 
 
 @dataclass
@@ -78,8 +78,11 @@ def skin(scheme: Scheme) -> float:
     return 2.0 * scheme.max_co * scheme.d0 * 1.05
 
 
-def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: float | None = None) -> StepReport:
-    """Advance ``ps`` in place by one step from time ``t``; ``dt_cap`` bounds dt."""
+def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: float | None = None,
+            land_in: float = np.inf) -> StepReport:
+    """Advance ``ps`` in place by one step from time ``t``; ``dt_cap`` bounds dt,
+    and the step never passes ``t + land_in`` (the next write time or the end),
+    approaching it without a sliver (``timestep.landing_step``)."""
     clock = time.perf_counter
     tm = {}
     t0 = clock()
@@ -110,6 +113,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     else:
         dt = min(choose_dt(ps.u[fluid], a_pred[fluid], max_co=scheme.max_co, d0=scheme.d0,
                            h=scheme.h, nu=scheme.nu, max_dt=np.inf), dt_cap)
+    dt = landing_step(dt, land_in)
     state.dt = dt
     # 5. prediction
     u_star = ps.u + dt * a_pred

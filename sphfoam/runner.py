@@ -249,11 +249,13 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     run.wall_start = time.perf_counter()
     try:
         while t < ctl.endTime - eps:
-            cap = min(ctl.maxDeltaT, ctl.endTime - t, t_write - t)
+            cap = ctl.maxDeltaT
+            land_in = min(ctl.endTime, t_write) - t
             prev = ps.copy()
             ts = time.perf_counter()
             try:
-                rep = advance(ps, t, scheme, dt_cap=cap, fixed_dt=None if ctl.adjustTimeStep else ctl.deltaT)
+                rep = advance(ps, t, scheme, dt_cap=cap, fixed_dt=None if ctl.adjustTimeStep else ctl.deltaT,
+                              land_in=land_in)
             except (ValueError, FloatingPointError, ZeroDivisionError) as e:
                 raise _fail(case, step + 1, t, f"step raised {type(e).__name__}: {e}", prev,
                             np.ones(ps.n, bool), log) from None
@@ -265,7 +267,8 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
             if abs(t_new - ctl.endTime) <= eps:
                 t_new = ctl.endTime
             problem = _check(case, ps, rep, domain)
-            if problem is None and ctl.adjustTimeStep and rep.dt < ctl.minDeltaT and cap > ctl.minDeltaT:
+            if problem is None and ctl.adjustTimeStep and rep.dt < ctl.minDeltaT \
+                    and min(cap, 0.5 * land_in) > ctl.minDeltaT:
                 problem = (f"time step {rep.dt:.3g} s fell below minDeltaT {ctl.minDeltaT:g} s",
                            np.ones(ps.n, bool))
             if problem is not None:

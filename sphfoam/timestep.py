@@ -4,8 +4,9 @@
   prediction step, |u| dt + |a| dt^2 <= maxCo d0, with a = g + viscous
   acceleration (the paper's "time resolution 0.1 d0").
 * Viscous bound: dt <= 0.125 h^2 / nu.
-* User caps: ``maxDeltaT``, and the step is shortened to land on the next
-  write time (``writeControl adjustableRunTime``).
+* User caps: ``maxDeltaT``, and the step lands on the next write time
+  (``writeControl adjustableRunTime``) and on ``endTime`` without a sliver
+  (``landing_step``).
 """
 from __future__ import annotations
 
@@ -30,3 +31,22 @@ def choose_dt(u: np.ndarray, a: np.ndarray, *, max_co, d0, h, nu, max_dt) -> flo
     umax = float(np.sqrt((u * u).sum(axis=1).max())) if len(u) else 0.0
     amax = float(np.sqrt((a * a).sum(axis=1).max())) if len(a) else 0.0
     return min(displacement_bound(umax, amax, max_co, d0), viscous_bound(h, nu), max_dt)
+
+
+def landing_step(dt: float, remaining: float) -> float:
+    """The step towards a time that must be hit exactly (a write time or endTime),
+    ``remaining`` ahead, when the stable step is ``dt``.
+
+    The remainder if it fits in one step; half of it if taking a full step would
+    leave less than half a step; else ``dt``. So no step is shorter than half the
+    stable one (unless the remainder itself is). Clipping the one step that would
+    overshoot, as before, could leave a sliver (2.5e-6 s after 1.1e-4 s steps in
+    the damBreakHu run at d0 = 2 mm), and the PPE source of Eq. 8 and Eq. 16 grows
+    as 1/dt: that step's pressure at A was 55.7 kPa, 25 times its neighbours'.
+    OpenFOAM's ``adjustableRunTime`` spreads the remainder over equal steps for
+    the same reason."""
+    if remaining <= dt * (1.0 + 1e-9):   # (rounding: a remainder of exactly one step)
+        return remaining
+    if remaining - dt < 0.5 * dt:
+        return 0.5 * remaining
+    return dt

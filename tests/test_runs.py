@@ -288,3 +288,35 @@ def test_run_threads_option_sets_and_logs_numba_threads(copy_case, capsys, monke
     too_many = most + 1
     assert main(["run", str(case), "--threads", str(too_many)]) == 2
     assert f"--threads {too_many}" in capsys.readouterr().err
+
+
+def test_landing_step_never_leaves_a_sliver():
+    from sphfoam.timestep import landing_step
+
+    assert landing_step(1.0, 5.0) == 1.0
+    assert landing_step(1.0, 0.3) == 0.3                      # the remainder fits
+    assert landing_step(1.0, 1.0 + 1e-12) == 1.0 + 1e-12      # exactly one step, up to rounding
+    assert landing_step(1.0, 1.2) == 0.6                      # a full step would leave 0.2: two halves
+    assert landing_step(1.0, 1.5) == 1.0                      # leaves half a step: fine
+    for remaining in np.linspace(0.01, 7.3, 200):             # walk to a target: no step below dt / 2
+        steps = []
+        left = remaining
+        while left > 1e-12:
+            steps.append(landing_step(1.0, left))
+            left -= steps[-1]
+        assert sum(steps) == pytest.approx(remaining)
+        assert min(steps) >= min(0.5, remaining) - 1e-12
+
+
+def test_write_times_are_hit_without_a_sliver_step(copy_case):
+    """writeInterval 0.0021 with dt = maxDeltaT = 1e-3: clipping the overshooting
+    step alone would give 1e-3, 1e-3, 1e-4 (a sliver, whose 1/dt PPE source spikes
+    the pressure); the landing rule takes 1e-3, 5.5e-4, 5.5e-4."""
+    case = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.0105;"),
+                                                            ("writeInterval   0.1;", "writeInterval 0.0021;")]})
+    _run(case)
+    assert [d for d, _ in list_time_dirs(case)] == pytest.approx([0, 0.0021, 0.0042, 0.0063, 0.0084, 0.0105])
+    _, t, p = read_probe_file(case / "postProcessing/probes/0/p")
+    dt = np.diff(t)
+    assert dt.max() == pytest.approx(1e-3)
+    assert dt.min() >= 0.5 * dt.max() * (1 - 1e-9), dt
