@@ -7,7 +7,7 @@ solves that same system ``--repeat`` times (interleaved, best taken). Prints
 unknowns, non-zeros, iterations, true residual and milliseconds per solve.
 
     python benchmarks/bench_solvers.py tutorials/damBreakHu/runs/CISPH-HS-ASA_d00.004/0.35
-    python benchmarks/bench_solvers.py RUN/TIME ... --solvers twoLevelPcg pcg scipyCG bicgstab amg --tolerance 1e-6
+    python benchmarks/bench_solvers.py RUN/TIME ... --solvers twoLevelBiCGStab pcg scipyCG bicgstab amg --tolerance 1e-6
 """
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def make_solvers(names, tol, maxiter, setup):
     from sphfoam.interfaces import true_residual
     from sphfoam_plugins.linear_solvers.amg import AMGSolver
     from sphfoam_plugins.linear_solvers.krylov import JacobiBiCGStab, JacobiPCG, jacobi
-    from sphfoam_plugins.linear_solvers.two_level import TwoLevelPCG
+    from sphfoam_plugins.linear_solvers.two_level import TwoLevelBiCGStab
 
     def scipy_cg_solve(A, b, x0):
         n = [0]
@@ -67,7 +67,7 @@ def make_solvers(names, tol, maxiter, setup):
             return x, info.iterations, info.residual
         return run
 
-    table = {"twoLevelPcg": lambda: plugin(TwoLevelPCG), "pcg": lambda: plugin(JacobiPCG),
+    table = {"twoLevelBiCGStab": lambda: plugin(TwoLevelBiCGStab), "pcg": lambda: plugin(JacobiPCG),
              "bicgstab": lambda: plugin(JacobiBiCGStab),
              "amg": lambda: plugin(AMGSolver), "scipyCG": lambda: scipy_cg_solve}
     return {n: table[n]() for n in names}
@@ -76,8 +76,8 @@ def make_solvers(names, tol, maxiter, setup):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("time_dirs", nargs="+", type=Path)
-    ap.add_argument("--solvers", nargs="+", default=["twoLevelPcg", "pcg", "scipyCG", "bicgstab", "amg"],
-                    choices=["twoLevelPcg", "pcg", "scipyCG", "bicgstab", "amg"])
+    ap.add_argument("--solvers", nargs="+", default=["twoLevelBiCGStab", "pcg", "scipyCG", "bicgstab", "amg"],
+                    choices=["twoLevelBiCGStab", "pcg", "scipyCG", "bicgstab", "amg"])
     ap.add_argument("--tolerance", type=float, default=1e-6)
     ap.add_argument("--max-iter", type=int, default=1000)
     ap.add_argument("--repeat", type=int, default=5)

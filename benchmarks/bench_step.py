@@ -8,7 +8,7 @@ temporary case directory with d0 chosen so that fluid + wall + dummy particles
 come to about 2.5k, 5.5k, 21k and 85k (the first three are close to the sizes of
 Khayyer et al. 2009, Table 3).
 
-    python benchmarks/bench_step.py                      # all sizes, twoLevelPcg
+    python benchmarks/bench_step.py                      # all sizes, twoLevelBiCGStab
     python benchmarks/bench_step.py --sizes 2.5k 21k --solver bicgstab --steps 50
     python benchmarks/bench_step.py --cold               # fresh numba cache: real compile time
 """
@@ -147,7 +147,7 @@ def machine_info() -> list[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", nargs="+", choices=list(SIZES), default=list(SIZES))
-    ap.add_argument("--solver", choices=("amg", "bicgstab", "pcg", "twoLevelPcg", "direct"), default="twoLevelPcg")
+    ap.add_argument("--solver", choices=("amg", "bicgstab", "pcg", "twoLevelBiCGStab", "direct"), default="twoLevelBiCGStab")
     ap.add_argument("--steps", type=int, default=20, help="timed steps after %d warm-up steps" % WARMUP)
     ap.add_argument("--cold", action="store_true",
                     help="compile into a fresh NUMBA_CACHE_DIR (a true cold first step); "

@@ -21,7 +21,7 @@ CASES = [
     ("system/particleDict", "max ($parameters.width $parameters.depth)", "max (2.5 $parameters.depth)",
      ["system/particleDict", "fluid.water.max", "outside the walls"]),
     ("system/sphSolution", "solver      direct;", "solver      GAMG;",
-     ["system/sphSolution", "PPE.solver", "amg bicgstab direct pcg twoLevelPcg"]),
+     ["system/sphSolution", "PPE.solver", "amg bicgstab direct pcg twoLevelBiCGStab"]),
     ("system/controlDict", "type            probes;", "type            probe;",
      ["system/controlDict", "functions.probes.type", "Valid functionObject types are: (fluidExtent probes snapshots waveGauges)"]),
     ("system/particleDict", "dummySide   right;", "dummySide   right; motion { type flapWavemaker; }",

@@ -9,7 +9,7 @@ from conftest import setup_ctx
 from test_ppe import D0, _setup
 
 
-@pytest.mark.parametrize("name", ["direct", "bicgstab", "pcg", "amg", "twoLevelPcg"])
+@pytest.mark.parametrize("name", ["direct", "bicgstab", "pcg", "amg", "twoLevelBiCGStab"])
 def test_solver_reaches_tolerance_and_reports_true_residual(name):
     k, x, nbr, m, rho = _setup(n=30, jitter=0.15)
     link = np.arange(len(x))
@@ -23,7 +23,7 @@ def test_solver_reaches_tolerance_and_reports_true_residual(name):
     assert info.converged and info.residual == pytest.approx(true, rel=1e-6, abs=1e-15)
     assert true < 1e-7
     # a limit of one iteration cannot converge: it is reported, not hidden
-    if name in ("bicgstab", "pcg", "amg", "twoLevelPcg"):
+    if name in ("bicgstab", "pcg", "amg", "twoLevelBiCGStab"):
         s1 = cls(cls.Settings(type=name, tolerance=1e-12, maxIter=1), setup_ctx(D0))
         _, info1 = s1.solve(A, b, np.zeros_like(b))
         assert not info1.converged and info1.residual > 1e-12
@@ -83,7 +83,7 @@ def test_two_level_coarse_matrix_and_coarse_solve_are_exact():
 def test_two_level_cg_iterations_stay_flat_where_jacobi_cg_grows():
     from sphfoam_plugins.linear_solvers.cg_kernel import csr_arrays, jacobi_pcg
     from sphfoam_plugins.linear_solvers.two_level import coarse_factors
-    from sphfoam_plugins.linear_solvers.two_level_kernel import strong_aggregates, two_level_pcg
+    from sphfoam_plugins.linear_solvers.two_level_kernel import strong_aggregates, two_level_bicgstab
 
     its = {}
     for n in (20, 60):
@@ -93,7 +93,7 @@ def test_two_level_cg_iterations_stay_flat_where_jacobi_cg_grows():
         x0 = np.zeros_like(b)
         _, its["jacobi", n], _ = jacobi_pcg(*arrays, b, x0, 1e-8, 5000)
         agg, nc = strong_aggregates(*arrays, 0.25)
-        xs, its["two", n], res = two_level_pcg(*arrays, b, x0, agg, coarse_factors(*arrays, agg, nc), 1e-8, 5000)
+        xs, its["two", n], res = two_level_bicgstab(*arrays, b, x0, agg, coarse_factors(*arrays, agg, nc), 1e-8, 5000)
         assert res <= 1e-8 and np.linalg.norm(b - A @ xs) / np.linalg.norm(b) == pytest.approx(res, rel=1e-6)
     assert its["jacobi", 60] > 2 * its["jacobi", 20]      # Jacobi-CG grows with the problem
     assert its["two", 60] < 1.5 * its["two", 20]           # the coarse correction keeps it flat
@@ -103,8 +103,8 @@ def test_two_level_cg_iterations_stay_flat_where_jacobi_cg_grows():
 def test_two_level_falls_back_when_the_coarse_matrix_is_singular():
     import scipy.sparse as sp
 
-    cls = get_registry().get("linearSolver", "twoLevelPcg")
-    solver = cls(cls.Settings(type="twoLevelPcg", strength=0.0, tolerance=1e-10), setup_ctx(D0))
+    cls = get_registry().get("linearSolver", "twoLevelBiCGStab")
+    solver = cls(cls.Settings(type="twoLevelBiCGStab", strength=0.0, tolerance=1e-10), setup_ctx(D0))
     A = sp.csr_matrix(np.array([[3.0, -1.0], [-1.0, -1.0]]))   # one aggregate: E = sum of A = 0, det A = -4
     assert abs(A.sum()) < 1e-15
     b = np.array([1.0, 2.0])

@@ -4,7 +4,7 @@ from sphfoam import hookimpl
 from .amg import AMGSolver
 from .direct import DirectSolver
 from .krylov import JacobiBiCGStab, JacobiPCG
-from .two_level import TwoLevelPCG
+from .two_level import TwoLevelBiCGStab
 
 
 @hookimpl
@@ -13,4 +13,4 @@ def sphfoam_register(registry):
     registry.add(JacobiBiCGStab)
     registry.add(JacobiPCG)
     registry.add(AMGSolver)
-    registry.add(TwoLevelPCG)
+    registry.add(TwoLevelBiCGStab)

@@ -1,17 +1,21 @@
-"""Two-level CG: Jacobi plus an aggregation coarse-grid correction (not in the
-paper; a solver choice, like the paper's unnamed one).
+"""Two-level BiCGStab: Krylov iterations preconditioned by Jacobi plus an
+aggregation coarse-grid correction (not in the paper; a solver choice, like the
+paper's unnamed one).
 
 Jacobi-CG needs more iterations as the particle count grows (180 at 4k unknowns,
 360 at 18k in ``benchmarks/bench_step.py``), because Jacobi only damps the error
 locally. Here the unknowns are grouped into aggregates of about nine strongly
 coupled neighbours (``strong_aggregates``, from the matrix alone: no particle
-positions), and every CG iteration also solves the PPE restricted to the
-aggregates, E = Z^T A Z, exactly (SuperLU, factorised once per solve). On the
-captured dam-break PPEs this took 22 iterations at both 4k and 18k unknowns
-(benchmarks/README.md).
+positions), and every preconditioner application also solves the PPE restricted
+to the aggregates, E = Z^T A Z, exactly (SuperLU, factorised once per solve).
+On the captured PPEs (tolerance 1e-6) this took 9 BiCGStab iterations at 4k
+unknowns (dam break) and 19 at 10k (flume, at the impact), where Jacobi-CG took
+180-250 (benchmarks/README.md). CG with the same preconditioner stalled on the
+flume's matrix, which is not symmetric next to the paddle.
 
 If the coarse factorisation fails (a singular E) the solver falls back to
-Jacobi-CG; if CG misses the tolerance, BiCGStab continues (``bicgstab_fallback``).
+Jacobi-CG; if the result misses the tolerance, Jacobi-BiCGStab continues from it
+(``bicgstab_fallback``).
 """
 from __future__ import annotations
 
@@ -25,11 +29,11 @@ from sphfoam.interfaces import LinearSolver, SolveInfo
 from .base import IterativeSettings
 from .cg_kernel import csr_arrays, jacobi_pcg
 from .krylov import bicgstab_fallback
-from .two_level_kernel import galerkin_coarse, strong_aggregates, two_level_pcg
+from .two_level_kernel import galerkin_coarse, strong_aggregates, two_level_bicgstab
 
 
 class TwoLevelSettings(IterativeSettings):
-    type: str = "twoLevelPcg"
+    type: str = "twoLevelBiCGStab"
     strength: float = Field(0.25, ge=0, le=1, json_schema_extra={"units": "-"},
                             description="a link i-j is strong when |a_ij| >= strength max_k |a_ik|; "
                                         "aggregates grow over strong links (0: all links, larger aggregates)")
@@ -45,9 +49,9 @@ def coarse_factors(indptr, indices, data, agg, nc):
             as64(lu.perm_r), as64(lu.perm_c))
 
 
-class TwoLevelPCG(LinearSolver):
-    type_name = "twoLevelPcg"
-    summary = "CG, Jacobi + aggregation coarse-grid preconditioner (numba + SuperLU)"
+class TwoLevelBiCGStab(LinearSolver):
+    type_name = "twoLevelBiCGStab"
+    summary = "BiCGStab, Jacobi + aggregation coarse-grid preconditioner (numba + SuperLU)"
     Settings = TwoLevelSettings
 
     def solve(self, A, b, x0):
@@ -64,5 +68,5 @@ class TwoLevelPCG(LinearSolver):
         except RuntimeError:          # SuperLU: "Factor is exactly singular"
             x, iters, _ = jacobi_pcg(*arrays, b, x0, s.tolerance, s.maxIter)
             return bicgstab_fallback(A, b, x, iters, s, "pcg")
-        x, iters, _ = two_level_pcg(*arrays, b, x0, agg, factors, s.tolerance, s.maxIter)
+        x, iters, _ = two_level_bicgstab(*arrays, b, x0, agg, factors, s.tolerance, s.maxIter)
         return bicgstab_fallback(A, b, x, iters, s, self.type_name)

@@ -1,6 +1,6 @@
-"""numba kernels of the two-level CG (``two_level.py``): strength-based greedy
+"""numba kernels of the two-level solver (``two_level.py``): strength-based greedy
 aggregation, the Galerkin coarse matrix Z^T A Z, sparse triangular solves with
-SuperLU's factors, and the preconditioned CG loop itself.
+SuperLU's factors, and the preconditioned BiCGStab loop itself.
 
 Z is the piecewise-constant prolongation: Z[i, a] = 1 when unknown i belongs to
 aggregate a. The preconditioner is additive,
@@ -9,6 +9,7 @@ aggregate a. The preconditioner is additive,
 
 Jacobi on the fine level plus an exact solve on the aggregates, which removes
 the smooth error components that make Jacobi-CG's iteration count grow with N.
+The Krylov method is BiCGStab (``two_level_bicgstab``).
 """
 from __future__ import annotations
 
@@ -153,12 +154,23 @@ def _precondition(r, dinv, agg, rc, ec, factors, z):
 
 
 @nb.njit(cache=True)
-def two_level_pcg(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
-    """CG on A x = b from x0 with M^-1 = D^-1 + Z E^-1 Z^T; the same stopping rule
-    as ``jacobi_pcg``. Returns (x, iterations, ||b - A x|| / ||b||)."""
+def _norm(v):
+    return np.sqrt(np.dot(v, v))
+
+
+@nb.njit(cache=True)
+def two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
+    """BiCGStab (van der Vorst 1992, right-preconditioned as scipy's) on A x = b
+    from x0 with M^-1 = D^-1 + Z E^-1 Z^T; stops when ||b - A x|| <= rtol ||b||.
+    Returns (x, iterations, ||b - A x|| / ||b||), two products per iteration.
+
+    Not CG: the PPE matrix is not symmetric where dummies stand for their wall
+    particle (|a_ij - a_ji| up to 0.5 a_ii beside the flume's paddle), and CG with
+    this preconditioner stalled there at a residual of 4e-3 while BiCGStab took 19
+    iterations."""
     n = b.shape[0]
     x = x0.copy()
-    bnorm = np.sqrt(np.dot(b, b))
+    bnorm = _norm(b)
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0
     d = csr_diagonal(indptr, indices, data)
@@ -172,34 +184,49 @@ def two_level_pcg(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
     csr_matvec_rows(indptr, indices, data, x, r)
     for i in range(n):
         r[i] = b[i] - r[i]
-    rnorm = np.sqrt(np.dot(r, r))
+    rnorm = _norm(r)
     if rnorm <= rtol * bnorm:
         return x, 0, rnorm / bnorm
-    z = np.empty(n)
-    _precondition(r, dinv, agg, rc, ec, factors, z)
-    p = z.copy()
-    rz = np.dot(r, z)
-    q = np.empty(n)
+    rhat = r.copy()
+    p = np.zeros(n)
+    v = np.zeros(n)
+    phat = np.empty(n)
+    shat = np.empty(n)
+    s = np.empty(n)
+    t = np.empty(n)
+    rho = alpha = omega = 1.0
     it = 0
     while it < maxiter:
         it += 1
-        csr_matvec_rows(indptr, indices, data, p, q)
-        pq = np.dot(p, q)
-        if pq == 0.0 or not np.isfinite(pq):
+        rho_new = np.dot(rhat, r)
+        if rho_new == 0.0 or not np.isfinite(rho_new):
             break
-        alpha = rz / pq
-        rr = 0.0
+        beta = (rho_new / rho) * (alpha / omega)
         for i in range(n):
-            x[i] += alpha * p[i]
-            r[i] -= alpha * q[i]
-            rr += r[i] * r[i]
-        rnorm = np.sqrt(rr)
-        if rnorm <= rtol * bnorm:
+            p[i] = r[i] + beta * (p[i] - omega * v[i])
+        _precondition(p, dinv, agg, rc, ec, factors, phat)
+        csr_matvec_rows(indptr, indices, data, phat, v)
+        rv = np.dot(rhat, v)
+        if rv == 0.0 or not np.isfinite(rv):
             break
-        _precondition(r, dinv, agg, rc, ec, factors, z)
-        rz_new = np.dot(r, z)
-        beta = rz_new / rz
-        rz = rz_new
+        alpha = rho_new / rv
         for i in range(n):
-            p[i] = z[i] + beta * p[i]
+            s[i] = r[i] - alpha * v[i]
+        if _norm(s) <= rtol * bnorm:
+            for i in range(n):
+                x[i] += alpha * phat[i]
+            r[:] = s
+            rnorm = _norm(r)
+            break
+        _precondition(s, dinv, agg, rc, ec, factors, shat)
+        csr_matvec_rows(indptr, indices, data, shat, t)
+        tt = np.dot(t, t)
+        omega = np.dot(t, s) / tt if tt > 0.0 else 0.0
+        for i in range(n):
+            x[i] += alpha * phat[i] + omega * shat[i]
+            r[i] = s[i] - omega * t[i]
+        rnorm = _norm(r)
+        if rnorm <= rtol * bnorm or omega == 0.0:
+            break
+        rho = rho_new
     return x, it, rnorm / bnorm

@@ -16,8 +16,7 @@ import scipy.sparse as sp
 
 
 @nb.njit(cache=True)
-def _row_counts(indptr, rows):
-    """An upper bound of each row's length: the diagonal plus one per pair."""
+def _row_counts(indptr, unknown, rows):
     nrow = rows.shape[0]
     counts = np.empty(nrow + 1, dtype=np.int64)
     counts[0] = 0
@@ -28,90 +27,54 @@ def _row_counts(indptr, rows):
 
 
 @nb.njit(cache=True, parallel=True)
-def _fill(indptr, j, dx, dy, r, gx, gy, m, rho, link, unknown, rows, eta2, rowptr, cols, vals, lengths):
-    """Row r_ into cols/vals[rowptr[r_]:]: the diagonal first, then one entry per
-    unknown neighbour column, links to the same column summed (a wall particle
-    and its dummies), columns sorted; the row's length goes to lengths[r_]."""
+def _fill(indptr, j, dx, dy, r, gx, gy, m, rho, link, unknown, rows, eta2, rowptr, cols, vals):
     nrow = rows.shape[0]
     for r_ in nb.prange(nrow):
         i = rows[r_]
-        p0 = rowptr[r_]
-        cols[p0] = r_
-        p = p0 + 1
+        p = rowptr[r_]
+        cols[p] = r_
+        diag_pos = p
+        p += 1
         diag = 0.0
         for k in range(indptr[i], indptr[i + 1]):
             jj = j[k]
             kk = link[jj]
             dot = dx[k] * gx[k] + dy[k] * gy[k]
             if kk == i or dot == 0.0:
+                cols[p] = r_
+                vals[p] = 0.0
+                p += 1
                 continue
             # Eq. 7: m_j 8/(rho_i+rho_j)^2 (r_ij . grad_i W_ij)/(|r_ij|^2 + eta^2)  (<= 0)
             a = m[jj] * 8.0 / (rho[i] + rho[jj]) ** 2 * dot / (r[k] * r[k] + eta2)
             diag -= a
             col = unknown[kk]
-            if col < 0:   # Dirichlet neighbour (p = 0): nothing moves to the right-hand side
-                continue
-            q = p
-            if kk != jj:   # a dummy: its wall particle's column may be in the row already
-                q = p0 + 1
-                while q < p and cols[q] != col:
-                    q += 1
-            if q < p:
-                vals[q] += a
-            else:
+            if col >= 0:
                 cols[p] = col
                 vals[p] = a
-                p += 1
-        vals[p0] = diag
-        # insertion sort of the row by column (about 20 entries)
-        for q in range(p0 + 1, p):
-            c, v = cols[q], vals[q]
-            t = q - 1
-            while t >= p0 and cols[t] > c:
-                cols[t + 1] = cols[t]
-                vals[t + 1] = vals[t]
-                t -= 1
-            cols[t + 1] = c
-            vals[t + 1] = v
-        lengths[r_] = p - p0
-
-
-@nb.njit(cache=True)
-def _compact(rowptr, cols, vals, lengths):
-    nrow = lengths.shape[0]
-    ptr = np.empty(nrow + 1, dtype=np.int64)
-    ptr[0] = 0
-    for r_ in range(nrow):
-        ptr[r_ + 1] = ptr[r_] + lengths[r_]
-    c = np.empty(ptr[nrow], dtype=cols.dtype)
-    v = np.empty(ptr[nrow])
-    for r_ in range(nrow):
-        for q in range(lengths[r_]):
-            c[ptr[r_] + q] = cols[rowptr[r_] + q]
-            v[ptr[r_] + q] = vals[rowptr[r_] + q]
-    return ptr, c, v
+            else:  # Dirichlet neighbour (p = 0): nothing moves to the right-hand side
+                cols[p] = r_
+                vals[p] = 0.0
+            p += 1
+        vals[diag_pos] = diag
 
 
 def assemble_ppe(nbr, m, rho, link, solve_mask, eta2):
-    """Build ``A`` (CSR, n_unknown^2, canonical: sorted columns, no duplicates) of
-    the PPE over the particles in ``solve_mask``.
+    """Build ``A`` (CSR, n_unknown^2) of the PPE over the particles in ``solve_mask``.
 
     Returns ``(A, rows)`` where ``rows[k]`` is the particle index of unknown k."""
     rows = np.flatnonzero(solve_mask).astype(np.int64)
     unknown = np.full(len(m), -1, dtype=np.int64)
     unknown[rows] = np.arange(len(rows))
-    rowptr = _row_counts(nbr.indptr, rows)
+    rowptr = _row_counts(nbr.indptr, unknown, rows)
     nnz = int(rowptr[-1])
-    itype = np.int32 if nnz < 2**31 - 1 else np.int64
-    cols = np.empty(nnz, dtype=itype)
+    cols = np.empty(nnz, dtype=np.int64)
     vals = np.empty(nnz)
-    lengths = np.empty(len(rows), dtype=np.int64)
     _fill(nbr.indptr, nbr.j, nbr.dx, nbr.dy, nbr.r, nbr.gx, nbr.gy, m, rho, link,
-          unknown, rows, float(eta2), rowptr, cols, vals, lengths)
-    ptr, cols, vals = _compact(rowptr, cols, vals, lengths)
-    A = sp.csr_matrix((vals, cols, ptr.astype(itype)), shape=(len(rows), len(rows)))
-    A.has_sorted_indices = True
-    A.has_canonical_format = True
+          unknown, rows, float(eta2), rowptr, cols, vals)
+    A = sp.csr_matrix((vals, cols, rowptr), shape=(len(rows), len(rows)))
+    A.sum_duplicates()
+    A.eliminate_zeros()
     return A, rows
 
 
