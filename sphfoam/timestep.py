@@ -44,9 +44,12 @@ def landing_step(dt: float, remaining: float) -> float:
     the damBreakHu run at d0 = 2 mm), and the PPE source of Eq. 8 and Eq. 16 grows
     as 1/dt: that step's pressure at A was 55.7 kPa, 25 times its neighbours'.
     OpenFOAM's ``adjustableRunTime`` spreads the remainder over equal steps for
-    the same reason."""
-    if remaining <= dt * (1.0 + 1e-9):   # (rounding: a remainder of exactly one step)
+    the same reason. Where clipping left no sliver, the step is the one clipping
+    gave, so such runs are unchanged to the last bit."""
+    if remaining <= dt:
         return remaining
+    if remaining <= dt * (1.0 + 1e-9):   # one step up to rounding: the runner snaps t to the target
+        return dt
     if remaining - dt < 0.5 * dt:
         return 0.5 * remaining
     return dt

@@ -295,13 +295,13 @@ def test_landing_step_never_leaves_a_sliver():
 
     assert landing_step(1.0, 5.0) == 1.0
     assert landing_step(1.0, 0.3) == 0.3                      # the remainder fits
-    assert landing_step(1.0, 1.0 + 1e-12) == 1.0 + 1e-12      # exactly one step, up to rounding
+    assert landing_step(1.0, 1.0 + 1e-12) == 1.0              # one step up to rounding (t is snapped)
     assert landing_step(1.0, 1.2) == 0.6                      # a full step would leave 0.2: two halves
     assert landing_step(1.0, 1.5) == 1.0                      # leaves half a step: fine
     for remaining in np.linspace(0.01, 7.3, 200):             # walk to a target: no step below dt / 2
         steps = []
         left = remaining
-        while left > 1e-12:
+        while left > 1e-9:
             steps.append(landing_step(1.0, left))
             left -= steps[-1]
         assert sum(steps) == pytest.approx(remaining)
