@@ -54,6 +54,16 @@ def csr_diagonal(indptr, indices, data):
 
 
 @nb.njit(cache=True)
+def jacobi_inverse(indptr, indices, data):
+    """1 / a_ii, with 1 where a row has no diagonal: the Jacobi preconditioner."""
+    d = csr_diagonal(indptr, indices, data)
+    dinv = np.empty(d.shape[0])
+    for i in range(d.shape[0]):
+        dinv[i] = 1.0 / d[i] if d[i] != 0.0 else 1.0
+    return dinv
+
+
+@nb.njit(cache=True)
 def jacobi_pcg(indptr, indices, data, b, x0, rtol, maxiter):
     """Solve A x = b from x0; returns (x, iterations, ||b - A x|| / ||b||)."""
     n = b.shape[0]
@@ -61,10 +71,7 @@ def jacobi_pcg(indptr, indices, data, b, x0, rtol, maxiter):
     bnorm = np.sqrt(np.dot(b, b))
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0
-    d = csr_diagonal(indptr, indices, data)
-    dinv = np.empty(n)
-    for i in range(n):
-        dinv[i] = 1.0 / d[i] if d[i] != 0.0 else 1.0
+    dinv = jacobi_inverse(indptr, indices, data)
     r = np.empty(n)
     csr_matvec(indptr, indices, data, x, r)
     for i in range(n):

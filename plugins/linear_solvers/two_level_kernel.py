@@ -16,7 +16,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .cg_kernel import csr_diagonal, csr_matvec_rows
+from .cg_kernel import csr_matvec_rows, jacobi_inverse
 
 
 @nb.njit(cache=True)
@@ -173,10 +173,7 @@ def two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter
     bnorm = _norm(b)
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0
-    d = csr_diagonal(indptr, indices, data)
-    dinv = np.empty(n)
-    for i in range(n):
-        dinv[i] = 1.0 / d[i] if d[i] != 0.0 else 1.0
+    dinv = jacobi_inverse(indptr, indices, data)
     nc = factors[6].shape[0]
     rc = np.empty(nc)
     ec = np.empty(nc)
