@@ -72,7 +72,7 @@ class JacobiPCG(LinearSolver):
 
 
 def bicgstab_fallback(A, b, x, iters: int, s: IterativeSettings, name: str):
-    """Check a CG result's true residual; if it misses the tolerance, let scipy's
+    """Check a Krylov result's true residual; if it misses the tolerance, let scipy's
     Jacobi-BiCGStab continue from it, so that a non-converged solve is never
     returned silently."""
     res = true_residual(A, x, b)
