@@ -148,6 +148,8 @@ def build_particles(pd: ParticleDict, rho0: float, kernel) -> ParticleSet:
         F, U = F[ok], U[ok]
     keep = _dedupe(F, 0.5 * d0)
     F, U = F[keep], U[keep]
+    if pd.jitterByD0 > 0.0:
+        F = F + np.random.default_rng(pd.seed).uniform(-1.0, 1.0, F.shape) * pd.jitterByD0 * d0
 
     x = np.vstack([F, B])
     kind = np.r_[np.full(len(F), FLUID), bkind].astype(np.int64)

@@ -176,6 +176,31 @@ def test_wall_clearance_keeps_the_fluid_off_a_slope(copy_case):
     assert peaks["0.8"] < 1.05 < peaks["0.5"]
 
 
+def test_jitter_offsets_only_fluid_particles_within_bound_and_repeats_by_seed(copy_case):
+    """jitterByD0 (ensemble members): fluid particles move by at most jitter d0
+    per direction, walls stay, the same seed gives the same offsets and 0 keeps
+    the lattice."""
+    from sphfoam.geometry import build_particles
+    from sphfoam.post.variants import set_entry
+
+    case = copy_case("damBreakHu")
+    set_entry(case / "system/particleDict", "d0", "0.01")
+    c = load_case(case)
+    base = build_particles(c.particle_dict, 1000.0, c.kernel)
+    runs = {}
+    for seed in ("1", "1", "2"):
+        set_entry(case / "system/particleDict", "jitterByD0", "0.001")
+        set_entry(case / "system/particleDict", "seed", seed)
+        c = load_case(case)
+        runs.setdefault(seed, []).append(build_particles(c.particle_dict, 1000.0, c.kernel).x)
+    fluid = base.kind == FLUID
+    off = runs["1"][0] - base.x
+    assert np.all(off[~fluid] == 0.0)
+    assert 0.0 < np.abs(off[fluid]).max() <= 0.001 * 0.01
+    assert np.array_equal(runs["1"][0], runs["1"][1])
+    assert not np.array_equal(runs["1"][0], runs["2"][0])
+
+
 def test_flip_through_calibration_trial_moves_the_sensors_with_the_wall(tmp_path):
     import importlib.util
 

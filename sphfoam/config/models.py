@@ -151,6 +151,10 @@ class ParticleDict(Strict):
     wallClearanceByD0: float = Field(0.5, gt=0, lt=1.5, **_units("-", "fluid lattice points closer than this (in d0) "
                                      "to a wall or dummy particle are dropped; raise it for walls off the lattice "
                                      "(slopes), where close points start with rho > rho0"))
+    jitterByD0: float = Field(0.0, ge=0, lt=0.1, **_units("-", "uniform random offset of each fluid particle, at "
+                              "most this fraction of d0 per direction; 0 (default) keeps the lattice. For ensembles "
+                              "of runs that differ only by a tiny perturbation"))
+    seed: int = Field(0, ge=0, description="random seed of jitterByD0")
 
 
 class TransportProperties(Strict):
