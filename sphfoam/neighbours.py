@@ -44,8 +44,20 @@ class Neighbours:
 
     def count_within_support(self, mask: np.ndarray) -> np.ndarray:
         """Per particle: how many neighbours j with ``mask[j]`` lie inside the kernel support."""
-        inside = (self.w > 0) & mask[self.j]
-        return np.bincount(self.row_of_pairs()[inside], minlength=len(self.indptr) - 1)
+        return _count_inside(self.indptr, self.j, self.w, np.ascontiguousarray(mask, dtype=np.bool_))
+
+
+@nb.njit(cache=True)
+def _count_inside(indptr, j, w, mask):
+    n = indptr.shape[0] - 1
+    out = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        c = 0
+        for k in range(indptr[i], indptr[i + 1]):
+            if w[k] > 0.0 and mask[j[k]]:
+                c += 1
+        out[i] = c
+    return out
 
 
 @nb.njit(cache=True)
@@ -68,12 +80,14 @@ def _cell_sort(x, cell, x0, y0, nx, ny):
 
 
 @nb.njit(cache=True, parallel=True)
-def _count(x, cid, order, start, nx, ny, cut2):
+def _count(x, xs, cid, order, start, nx, ny, cut2):
     n = x.shape[0]
     counts = np.zeros(n, dtype=np.int64)
     for i in nb.prange(n):
         cx = cid[i] % nx
         cy = cid[i] // nx
+        xi = x[i, 0]
+        yi = x[i, 1]
         c = 0
         for ddy in range(-1, 2):
             yy = cy + ddy
@@ -85,24 +99,23 @@ def _count(x, cid, order, start, nx, ny, cut2):
                     continue
                 cc = xx + nx * yy
                 for k in range(start[cc], start[cc + 1]):
-                    jj = order[k]
-                    if jj == i:
-                        continue
-                    ex = x[i, 0] - x[jj, 0]
-                    ey = x[i, 1] - x[jj, 1]
-                    if ex * ex + ey * ey < cut2:
+                    ex = xi - xs[k, 0]
+                    ey = yi - xs[k, 1]
+                    if ex * ex + ey * ey < cut2 and order[k] != i:
                         c += 1
         counts[i] = c
     return counts
 
 
 @nb.njit(cache=True, parallel=True)
-def _fill(x, cid, order, start, nx, ny, cut2, indptr, jout, dxo, dyo, ro):
+def _fill(x, xs, cid, order, start, nx, ny, cut2, indptr, jout, dxo, dyo, ro):
     n = x.shape[0]
     for i in nb.prange(n):
         cx = cid[i] % nx
         cy = cid[i] // nx
         p = indptr[i]
+        xi = x[i, 0]
+        yi = x[i, 1]
         for ddy in range(-1, 2):
             yy = cy + ddy
             if yy < 0 or yy >= ny:
@@ -113,13 +126,11 @@ def _fill(x, cid, order, start, nx, ny, cut2, indptr, jout, dxo, dyo, ro):
                     continue
                 cc = xx + nx * yy
                 for k in range(start[cc], start[cc + 1]):
-                    jj = order[k]
-                    if jj == i:
-                        continue
-                    ex = x[i, 0] - x[jj, 0]
-                    ey = x[i, 1] - x[jj, 1]
+                    ex = xi - xs[k, 0]
+                    ey = yi - xs[k, 1]
                     d2 = ex * ex + ey * ey
-                    if d2 < cut2:
+                    jj = order[k]
+                    if d2 < cut2 and jj != i:
                         jout[p] = jj
                         dxo[p] = ex
                         dyo[p] = ey
@@ -140,7 +151,8 @@ def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
         )
     cid, order, start = _cell_sort(x, float(cutoff), lo[0], lo[1], nx, ny)
     cut2 = float(cutoff) ** 2
-    counts = _count(x, cid, order, start, nx, ny, cut2)
+    xs = np.ascontiguousarray(x[order])  # candidates in cell order: contiguous reads
+    counts = _count(x, xs, cid, order, start, nx, ny, cut2)
     indptr = np.zeros(len(x) + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
     npairs = int(indptr[-1])
@@ -148,7 +160,7 @@ def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
     dx = np.empty(npairs)
     dy = np.empty(npairs)
     r = np.empty(npairs)
-    _fill(x, cid, order, start, nx, ny, cut2, indptr, j, dx, dy, r)
+    _fill(x, xs, cid, order, start, nx, ny, cut2, indptr, j, dx, dy, r)
     return Neighbours(indptr=indptr, j=j, dx=dx, dy=dy, r=r)
 
 

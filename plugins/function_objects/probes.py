@@ -54,8 +54,21 @@ class ProbesSettings(PluginSettings):
         return self
 
 
+def near_points(points, x, radius):
+    """Indices of the particles ``x`` inside the bounding box of ``points`` grown
+    by ``radius``: the only ones a search of that radius can find, so the tree
+    is built over a few particles instead of all of them every step."""
+    lo = points.min(axis=0) - radius
+    hi = points.max(axis=0) + radius
+    return np.flatnonzero((x[:, 0] >= lo[0]) & (x[:, 0] <= hi[0]) & (x[:, 1] >= lo[1]) & (x[:, 1] <= hi[1]))
+
+
 def shepard(points, x, values, m, rho, kernel):
     """Kernel-normalised interpolation of ``values`` (N,) or (N,k) at ``points``."""
+    keep = near_points(points, x, kernel.support)
+    x, values, m, rho = x[keep], values[keep], m[keep], rho[keep]
+    if len(x) == 0:
+        return np.zeros((len(points),) + values.shape[1:])
     tree = cKDTree(x)
     out = np.zeros((len(points),) + values.shape[1:])
     for a, idx in enumerate(tree.query_ball_point(points, kernel.support)):
@@ -94,6 +107,7 @@ class Probes(FunctionObject):
         ps = run.ps
         if name == "fluidNeighbours":
             xf = ps.x[ps.kind == FLUID]
+            xf = xf[near_points(self.locations, xf, run.case.kernel.support)]
             if len(xf) == 0:
                 return np.zeros(len(self.locations))
             hits = cKDTree(xf).query_ball_point(self.locations, run.case.kernel.support)
