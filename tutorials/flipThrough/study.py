@@ -284,6 +284,14 @@ def impact(run: Path) -> dict:
                                     for k in range(4)]}
 
 
+def wall_array_max(run: Path, t0: float) -> tuple[float, float]:
+    """(y, p*) of the largest pressure on the wall array in t* = -1800 ... 2200."""
+    la, ta, pa = read_probe_file(run / "postProcessing/wallArray/0/p")
+    in_window = np.abs((ta - t0) / T_UNIT - 200) < 2000
+    col = int(np.argmax(pa[in_window].max(axis=0)))
+    return float(la[col, 1]), float(pa[in_window, col].max() / (RHO * G * H_F))
+
+
 def ensemble_report() -> None:
     """Peak p* at P1-P4, false zeros and wave heights of each ensemble member
     (runs_ensemble/), with the mean and spread of each peak, against the
@@ -305,21 +313,22 @@ def ensemble_report() -> None:
              "(7.44-11.16), no false zeros with the HS methods.\n"]
     for (method, d0), members in sorted(groups.items()):
         lines += [f"\n## {method}, d0 = {d0:g} m: {len(members)} runs\n",
-                  "| seed | P1 | P2 | P3 | P4 | false zeros P1-P4 | fully covered | H_F [m] | h_d [m] | wall s |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "| seed | P1 | P2 | P3 | P4 | wall array: largest p* at y [m] | false zeros P1-P4 | fully covered "
+                  "| H_F [m] | h_d [m] | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
         peaks = []
         for seed, run, info in members:
             imp = impact(run)
             w = wave_heights(run)
             peaks.append(imp["peaks"])
+            ya, pa_max = wall_array_max(run, imp["t0"])
             lines.append(f"| {seed} | " + " | ".join(f"{v:.2f}" for v in imp["peaks"])
-                         + f" | {' / '.join(map(str, imp['false_zeros']))} | "
+                         + f" | {pa_max:.2f} at {ya:.2f} | {' / '.join(map(str, imp['false_zeros']))} | "
                          f"{' / '.join(map(str, imp['false_zeros_covered']))} | {w['H_F']:.3f} | {w['h_d']:.3f} | "
                          f"{info['wall_s']:.0f} |")
         pk = np.array(peaks)
         sd = pk.std(axis=0, ddof=1) if len(pk) > 1 else np.zeros(4)
         lines.append("| mean (sd) | " + " | ".join(f"{m:.2f} ({s:.2f})" for m, s in zip(pk.mean(axis=0), sd))
-                     + " | | | | | |")
+                     + " | | | | | | |")
         within = int(np.sum(np.abs(pk[:, 2] / EXP["P3"] - 1) <= 0.2))
         lines.append(f"\nP3 within 20 % of {EXP['P3']} in {within} of {len(pk)} runs.")
     (RESULTS / "ensemble.md").write_text("\n".join(lines) + "\n")
@@ -347,10 +356,7 @@ def report() -> None:
         t, p, wet, t0, window, peaks = imp["t"], imp["p"], imp["wet"], imp["t0"], imp["window"], imp["peaks"]
         traces[(m, d0)] = (imp["tstar"], p / (RHO * G * H_F))
         ms = 1e3 * info["wall_s"] / info["steps"] if info.get("steps") else float("nan")
-        la, ta, pa = read_probe_file(run / "postProcessing/wallArray/0/p")
-        in_window = np.abs((ta - t0) / T_UNIT - 200) < 2000
-        col = int(np.argmax(pa[in_window].max(axis=0)))
-        y_max = (float(la[col, 1]), float(pa[in_window, col].max() / (RHO * G * H_F)))
+        y_max = wall_array_max(run, t0)
         rows.append((m, d0, info.get("particles"), info.get("steps"), info["wall_s"], ms, info.get("failure"),
                      peaks, int(np.argmax(peaks)), y_max))
         fz.append((m, d0, imp["false_zeros"], imp["false_zeros_covered"],
