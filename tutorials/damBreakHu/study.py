@@ -351,7 +351,7 @@ def ensemble_report() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sphfoam.post.signals import false_zeros
+    from sphfoam.post.signals import false_zeros, moving_average
 
     groups: dict = {}
     for run in sorted(ENSEMBLE.glob("*_seed*")):
@@ -400,12 +400,17 @@ def ensemble_report() -> None:
         lines += ["\nPeaks of the ensemble-mean trace (members interpolated on a 0.1 ms grid, then averaged):\n",
                   f"- raw: 1st {verdict(*e['raw1'], '1')}; 2nd {verdict(*e['raw2'], '2')}",
                   f"- 5 ms average: 1st {verdict(*e['avg1'], '1')}; 2nd {verdict(*e['avg2'], '2')}"]
+        spread = np.std([np.interp(grid, t, p) for _, t, p, _ in members], axis=0, ddof=1)
+        lines += ["\nThe mean trace over time windows, and the members' spread about it (sd, averaged over the window):\n",
+                  "| window [s] | mean p at A [Pa] | sd of the members [Pa] |", "|---|---|---|"]
+        for a, b in ((0.33, 0.36), (0.36, 0.40), (0.40, 0.50), (0.50, 0.70), (0.70, 0.80), (0.80, 1.00)):
+            w = (grid >= a) & (grid < b)
+            if w.any():
+                lines.append(f"| {a:.2f}-{b:.2f} | {mean[w].mean():.0f} | {spread[w].mean():.0f} |")
         fig, ax = plt.subplots(figsize=(8, 3.2), dpi=110)
         for _, t, p, _ in members:
             ax.plot(t, p, lw=0.3, color="0.75")
         ax.plot(grid, mean, lw=0.8, color="b", label=f"mean of {len(members)} members")
-        from sphfoam.post.signals import moving_average
-
         ax.plot(grid, moving_average(grid, mean, 0.005), lw=1.2, color="k", label="its 5 ms average")
         ax.plot([EXP["t1"], EXP["t2"]], [EXP["p1"], EXP["p2"]], "r*", ms=10, label="experiment (mean of 8 runs)")
         ax.set_xlim(0.2, 1.0)
