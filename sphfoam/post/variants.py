@@ -53,3 +53,27 @@ def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: d
     (dst / "summary.json").write_text(json.dumps(info, indent=1))
     print(f"{dst.name}: rc {rc}, {info['steps']} steps, {wall:.0f} s", flush=True)
     return info
+
+
+def completed_members(folder: Path) -> dict[tuple, list[tuple[dict, Path]]]:
+    """The finished ensemble members in ``folder`` (``<name>_seed<k>`` run
+    directories with a ``summary.json``), grouped by (method, d0) in seed order;
+    failed runs are reported and left out."""
+    groups: dict[tuple, list[tuple[dict, Path]]] = {}
+    runs = [r for r in folder.glob("*_seed*") if (r / "summary.json").is_file()]
+    for run in sorted(runs, key=lambda r: int(r.name.rsplit("_seed", 1)[1])):
+        info = json.loads((run / "summary.json").read_text())
+        if info["rc"] != 0:
+            print(f"{run.name}: failed ({info['failure']}), left out")
+            continue
+        groups.setdefault((info["method"], info["d0"]), []).append((info, run))
+    return groups
+
+
+def run_members(run_one, seeds, jobs: int) -> list:
+    """``run_one(seed)`` for every seed, ``jobs`` at a time (each run is its own
+    serial ``sphfoam run`` process, so threads suffice)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(jobs) as pool:
+        return list(pool.map(run_one, seeds))

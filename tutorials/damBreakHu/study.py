@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from sphfoam.particles import WALL
-from sphfoam.post.variants import run_variant
+from sphfoam.post.variants import completed_members, run_members, run_variant
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -353,16 +353,12 @@ def ensemble_report() -> None:
 
     from sphfoam.post.signals import false_zeros, moving_average
 
-    groups: dict = {}
-    for run in sorted(ENSEMBLE.glob("*_seed*")):
-        if not (run / "summary.json").is_file():
-            continue
-        info = json.loads((run / "summary.json").read_text())
-        if info["rc"] != 0:
-            print(f"{run.name}: failed ({info['failure']}), left out")
-            continue
-        _, t, p, wet = load(run)
-        groups.setdefault((info["method"], info["d0"]), []).append((info, t, p[:, 0], wet[:, 0]))
+    groups = {}
+    for key, runs in completed_members(ENSEMBLE).items():
+        groups[key] = []
+        for info, run in runs:
+            _, t, p, wet = load(run)
+            groups[key].append((info, t, p[:, 0], wet[:, 0]))
     RESULTS.mkdir(exist_ok=True)
     tol = {"1": (EXP["t1"], EXP["p1"], 0.015), "2": (EXP["t2"], EXP["p2"], 0.03)}
 
@@ -457,11 +453,8 @@ def main() -> None:
                 for m in a.methods:
                     run_one(m, d0, 0.5, max_co=co, folder=STABILITY)
     elif a.cmd == "ensemble":
-        from concurrent.futures import ThreadPoolExecutor
-
-        seeds = range(a.first_seed, a.first_seed + a.members)
-        with ThreadPoolExecutor(a.jobs) as pool:
-            list(pool.map(lambda k: run_member(k, a.jitter, a.method, a.d0), seeds))
+        run_members(lambda k: run_member(k, a.jitter, a.method, a.d0),
+                    range(a.first_seed, a.first_seed + a.members), a.jobs)
     elif a.cmd == "ensembleReport":
         ensemble_report()
     elif a.cmd == "martinMoyce":
