@@ -194,6 +194,7 @@ def test_jitter_offsets_only_fluid_particles_within_bound_and_repeats_by_seed(co
         c = load_case(case)
         runs.setdefault(seed, []).append(build_particles(c.particle_dict, 1000.0, c.kernel).x)
     fluid = base.kind == FLUID
+    assert np.allclose(np.round(base.x[fluid] / 0.01) * 0.01, base.x[fluid], rtol=0, atol=1e-12)
     off = runs["1"][0] - base.x
     assert np.all(off[~fluid] == 0.0)
     assert 0.0 < np.abs(off[fluid]).max() <= 0.001 * 0.01
