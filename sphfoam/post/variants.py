@@ -77,3 +77,15 @@ def run_members(run_one, seeds, jobs: int) -> list:
 
     with ThreadPoolExecutor(jobs) as pool:
         return list(pool.map(run_one, seeds))
+
+
+def add_ensemble_commands(sub, methods, method: str, d0: float, members: int) -> None:
+    """The ``ensemble`` and ``ensembleReport`` subcommands of a study script."""
+    en = sub.add_parser("ensemble", help="perturbed copies of one run (runs_ensemble/)")
+    en.add_argument("--members", type=int, default=members)
+    en.add_argument("--first-seed", type=int, default=1)
+    en.add_argument("--jitter", type=float, default=1e-3, help="jitterByD0 of every member (0: the unperturbed case)")
+    en.add_argument("--method", default=method, choices=methods)
+    en.add_argument("--d0", type=float, default=d0)
+    en.add_argument("--jobs", type=int, default=2, help="runs at once (each is serial)")
+    sub.add_parser("ensembleReport")

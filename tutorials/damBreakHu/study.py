@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from sphfoam.particles import WALL
-from sphfoam.post.variants import completed_members, run_members, run_variant
+from sphfoam.post.variants import add_ensemble_commands, completed_members, run_members, run_variant
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -434,14 +434,7 @@ def main() -> None:
     st.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     sub.add_parser("report")
     sub.add_parser("martinMoyce", help="surge front of a Martin & Moyce column against the experiment")
-    en = sub.add_parser("ensemble", help="perturbed copies of one run (runs_ensemble/)")
-    en.add_argument("--members", type=int, default=8)
-    en.add_argument("--first-seed", type=int, default=1)
-    en.add_argument("--jitter", type=float, default=1e-3, help="jitterByD0 of every member")
-    en.add_argument("--method", default="CISPH-HS-ASA", choices=METHODS)
-    en.add_argument("--d0", type=float, default=0.004)
-    en.add_argument("--jobs", type=int, default=2, help="runs at once (each is serial)")
-    sub.add_parser("ensembleReport")
+    add_ensemble_commands(sub, METHODS, "CISPH-HS-ASA", 0.004, members=8)
     a = ap.parse_args()
     if a.cmd == "run":
         for d0 in a.d0:

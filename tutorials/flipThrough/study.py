@@ -26,7 +26,7 @@ import numpy as np
 
 from sphfoam.io.probefile import read_probe_file
 from sphfoam.post.signals import false_zeros, submerged_samples
-from sphfoam.post.variants import completed_members, run_members, run_variant, set_entry
+from sphfoam.post.variants import add_ensemble_commands, completed_members, run_members, run_variant, set_entry
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -417,14 +417,7 @@ def main() -> None:
     s.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     s.add_argument("--d0", type=float, default=0.005)
     sub.add_parser("report")
-    en = sub.add_parser("ensemble", help="perturbed copies of one run (runs_ensemble/)")
-    en.add_argument("--members", type=int, default=4)
-    en.add_argument("--first-seed", type=int, default=1)
-    en.add_argument("--jitter", type=float, default=1e-3, help="jitterByD0 of every member")
-    en.add_argument("--method", default="CISPH-HS", choices=METHODS)
-    en.add_argument("--d0", type=float, default=0.005)
-    en.add_argument("--jobs", type=int, default=2, help="runs at once (each is serial)")
-    sub.add_parser("ensembleReport")
+    add_ensemble_commands(sub, METHODS, "CISPH-HS", 0.005, members=4)
     c = sub.add_parser("calibrate", help="a calibration trial with another wall position and shelf depth")
     c.add_argument("--wall", type=float, nargs="+", required=True, help="x of the wall [m]")
     c.add_argument("--shelf", type=float, default=0.07, help="water depth on the shelf [m]")
