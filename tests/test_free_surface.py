@@ -60,3 +60,49 @@ def test_asa_flags_everything_below_the_lower_bound_and_nothing_above_beta():
     _, asa = _detectors()
     fs = asa.detect(st)
     assert fs[centre] and not fs[top]
+
+
+def _wall_scene(gap, fluid_top):
+    """A vertical wall at x = 0 (one wall column, two dummy columns to its right,
+    rows 0..20) with fluid columns to its left from x = -(1 + gap) d0, rows
+    0..fluid_top. Returns positions, kinds and the wall particle at row 10."""
+    rows = np.arange(21) * D0
+    cols = []
+    kinds = []
+    for c, kind in ((0, 1), (1, 2), (2, 2)):
+        cols.append(np.c_[np.full(21, c * D0), rows])
+        kinds.append(np.full(21, kind))
+    fy = np.arange(fluid_top + 1) * D0
+    for c in range(1, 8):
+        cols.append(np.c_[np.full(len(fy), -(c + gap) * D0), fy])
+        kinds.append(np.zeros(len(fy), np.int64))
+    return np.ascontiguousarray(np.vstack(cols)), np.concatenate(kinds).astype(np.int64), 10
+
+
+def _wall_state(x, kind, probe):
+    st = _state(x, np.full(len(x), RHO0))
+    st.kind = kind
+    st.rho_star = st.rho_star.copy()
+    st.rho_star[probe] = 0.95 * RHO0       # in the band 0.9-0.99 rho0: Eq. 19 decides
+    return st
+
+
+def test_tangential_wall_test_ignores_a_gap_between_fluid_and_wall():
+    """Fully covered wall particle, the fluid 0.2 d0 farther off than the lattice:
+    Eq. 19 as printed sees the normal asymmetry and gives p = 0; the tangential
+    wall test keeps it in the PPE."""
+    x, kind, probe = _wall_scene(gap=0.2, fluid_top=20)
+    st = _wall_state(x, kind, probe)
+    ctx = setup_ctx(D0)
+    paper = AsymmetryDetector(AsymmetryDetector.Settings(), ctx)
+    tangential = AsymmetryDetector(AsymmetryDetector.Settings(wallTest="tangential"), ctx)
+    assert paper.detect(st)[probe]
+    assert not tangential.detect(st)[probe]
+
+
+def test_tangential_wall_test_flags_the_water_line():
+    """The wall particle at the top of the fluid (fluid below it only) is free surface."""
+    x, kind, probe = _wall_scene(gap=0.0, fluid_top=10)
+    st = _wall_state(x, kind, probe)
+    tangential = AsymmetryDetector(AsymmetryDetector.Settings(wallTest="tangential"), setup_ctx(D0))
+    assert tangential.detect(st)[probe]

@@ -8,16 +8,29 @@ arrangement of neighbours (paper §5.2, Eq. 9 with Eq. 19).
   wall and dummy particles).
 * otherwise: not free surface.
 
-Applied to wall particles too, as the density test is.
+Applied to wall particles too, as the density test is. ``wallTest`` chooses how:
+
+* ``eq19`` (the paper as printed): both sums, as for a fluid particle.
+* ``tangential`` (not in the paper): only the sum along the wall,
+  |sum_j x_ij . t_i| > alpha, where t_i is the wall tangent at i. Across the wall
+  a wall particle's neighbours are never symmetric: fluid on one side, the
+  dummy lattice on the other, so the normal sum measures the gap between the
+  fluid and the wall (a fluid layer 0.125 d0 farther off than the lattice moves
+  it by d0), not the free surface. The water line meeting a wall shows in the
+  tangential sum (fluid below, none above). The outward normal is the mean
+  offset of the particle's dummy neighbours, which lie behind the wall; a wall
+  particle with no dummy neighbour keeps the Eq. 19 test.
 """
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from typing import Literal
+
 from pydantic import Field
 
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
-from sphfoam.particles import DUMMY
+from sphfoam.particles import DUMMY, WALL
 
 
 @nb.njit(cache=True, parallel=True)
@@ -38,12 +51,42 @@ def neighbour_offset_sums(indptr, dx, dy, w):
     return sx, sy
 
 
+@nb.njit(cache=True, parallel=True)
+def wall_tangential_sums(indptr, j, dx, dy, w, kind, wall, dummy):
+    """For each wall particle: |sum_j x_ij . t_i| with t_i the wall tangent, taken
+    normal to the mean offset of its dummy neighbours; -1 where a wall particle has
+    no dummy neighbour, and for every other particle."""
+    n = indptr.shape[0] - 1
+    out = np.full(n, -1.0)
+    for i in nb.prange(n):
+        if kind[i] != wall:
+            continue
+        sx = 0.0
+        sy = 0.0
+        ox = 0.0
+        oy = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            if w[k] > 0.0:
+                sx += dx[k]
+                sy += dy[k]
+                if kind[j[k]] == dummy:
+                    ox -= dx[k]
+                    oy -= dy[k]
+        norm = np.sqrt(ox * ox + oy * oy)
+        if norm > 0.0:
+            out[i] = abs(-sx * oy + sy * ox) / norm
+    return out
+
+
 class ASASettings(PluginSettings):
     type: str = "asa"
     beta: float = Field(0.99, gt=0, lt=1, description="density threshold of Eq. 9", json_schema_extra={"units": "-"})
     lowerBound: float = Field(0.9, gt=0, lt=1, description="below lowerBound rho0 always free surface",
                               json_schema_extra={"units": "-"})
     alphaByD0: float = Field(1.0, gt=0, description="alpha / d0 in Eq. 19", json_schema_extra={"units": "-"})
+    wallTest: Literal["eq19", "tangential"] = Field(
+        "eq19", description="wall particles: both sums of Eq. 19 (eq19, the paper) or the sum along the "
+                            "wall only (tangential)")
 
 
 class AsymmetryDetector(FreeSurfaceDetector):
@@ -59,4 +102,9 @@ class AsymmetryDetector(FreeSurfaceDetector):
         sx, sy = neighbour_offset_sums(state.nbr.indptr, state.nbr.dx, state.nbr.dy, state.nbr.w)
         alpha = s.alphaByD0 * state.d0
         asym = (np.abs(sx) > alpha) | (np.abs(sy) > alpha)
+        if s.wallTest == "tangential":
+            n = state.nbr
+            st = wall_tangential_sums(n.indptr, n.j, n.dx, n.dy, n.w, state.kind, WALL, DUMMY)
+            walls = st >= 0.0
+            asym[walls] = st[walls] > alpha
         return (low | (band & asym)) & (state.kind != DUMMY)
