@@ -21,9 +21,11 @@ def set_entry(path: Path, key: str, value: str) -> None:
 
 
 def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: dict | None = None,
-                restart: bool = False) -> dict:
+                restart: bool = False, append: dict[str, str] | None = None) -> dict:
     """Copy ``src``'s system/ and constant/ to ``dst``, apply ``edits``
-    ({"system/controlDict": {"endTime": "0.5"}, ...}), run it and return (and
+    ({"system/controlDict": {"endTime": "0.5"}, ...}) and ``append`` (entries
+    added at the end of a file: {"system/sphSchemes": "freeSurface { ... }"}),
+    run it and return (and
     store in ``dst/summary.json``) rc, wall time, steps, particles and the failure
     message, if any. With ``restart`` the copy is skipped and the run continues
     from ``dst``'s latest time directory."""
@@ -33,6 +35,9 @@ def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: d
         dst.mkdir(parents=True)
         for sub in ("system", "constant"):
             shutil.copytree(src / sub, dst / sub)
+        for rel, text in (append or {}).items():
+            with open(dst / rel, "a") as f:
+                f.write("\n" + text + "\n")
     for rel, entries in edits.items():
         for key, value in entries.items():
             set_entry(dst / rel, key, value)
@@ -58,7 +63,8 @@ def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: d
 def completed_members(folder: Path) -> dict[tuple, list[tuple[dict, Path]]]:
     """The finished ensemble members in ``folder`` (``<name>_seed<k>`` run
     directories with a ``summary.json``), grouped by (method, d0) in seed order;
-    failed runs are reported and left out."""
+    a member labelled with a ``variant`` groups as "method (variant)". Failed
+    runs are reported and left out."""
     groups: dict[tuple, list[tuple[dict, Path]]] = {}
     runs = [r for r in folder.glob("*_seed*") if (r / "summary.json").is_file()]
     for run in sorted(runs, key=lambda r: int(r.name.rsplit("_seed", 1)[1])):
@@ -66,7 +72,8 @@ def completed_members(folder: Path) -> dict[tuple, list[tuple[dict, Path]]]:
         if info["rc"] != 0:
             print(f"{run.name}: failed ({info['failure']}), left out")
             continue
-        groups.setdefault((info["method"], info["d0"]), []).append((info, run))
+        method = f"{info['method']} ({info['variant']})" if info.get("variant") else info["method"]
+        groups.setdefault((method, info["d0"]), []).append((info, run))
     return groups
 
 

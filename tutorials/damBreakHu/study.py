@@ -324,13 +324,18 @@ def martin_moyce() -> None:
 ENSEMBLE = HERE / "runs_ensemble"
 
 
-def run_member(seed: int, jitter: float, method: str, d0: float) -> Path:
+def run_member(seed: int, jitter: float, method: str, d0: float, wall_test: str = "eq19") -> Path:
     """One ensemble member: the case with its fluid particles offset at random by
-    at most ``jitter`` d0 (``particleDict`` ``jitterByD0``, ``seed``)."""
-    dst = ENSEMBLE / f"{method}_d0{d0:g}_seed{seed}"
+    at most ``jitter`` d0 (``particleDict`` ``jitterByD0``, ``seed``). With
+    ``wall_test`` tangential the ASA detector tests wall particles along the wall
+    only (``plugins/free_surface/asa.py``)."""
+    variant = f"wallTest {wall_test}" if wall_test != "eq19" else None
+    dst = ENSEMBLE / (f"{method}_d0{d0:g}" + (f"_wall{wall_test}" if variant else "") + f"_seed{seed}")
+    append = {"system/sphSchemes": f"freeSurface {{ type asa; wallTest {wall_test}; }}"} if variant else None
     run_variant(HERE, dst, {"system/sphSchemes": {"method": method},
                             "system/particleDict": {"d0": f"{d0:g}", "jitterByD0": f"{jitter:g}", "seed": str(seed)}},
-                label={"method": method, "d0": d0, "seed": seed, "jitterByD0": jitter})
+                label={"method": method, "d0": d0, "seed": seed, "jitterByD0": jitter, "variant": variant},
+                append=append)
     return dst
 
 
@@ -353,12 +358,21 @@ def ensemble_report() -> None:
 
     from sphfoam.post.signals import false_zeros, moving_average
 
-    groups = {}
+    from sphfoam.post.signals import submerged_samples
+
+    groups, zeros = {}, {}
     for key, runs in completed_members(ENSEMBLE).items():
         groups[key] = []
+        fz = None
         for info, run in runs:
-            _, t, p, wet = load(run)
+            locs, t, p, wet = load(run)
             groups[key].append((info, t, p[:, 0], wet[:, 0]))
+            cover = fully_covered(run)
+            counts = np.array([[false_zeros(p[:, k], wet[:, k]), submerged_samples(wet[:, k]),
+                                false_zeros(p[:, k], wet[:, k], cover), submerged_samples(wet[:, k], cover)]
+                               for k in range(locs.shape[0])])
+            fz = counts if fz is None else fz + counts
+        zeros[key] = (locs[:, 1], fz, len(runs))
     RESULTS.mkdir(exist_ok=True)
     tol = {"1": (EXP["t1"], EXP["p1"], 0.015), "2": (EXP["t2"], EXP["p2"], 0.03)}
 
@@ -418,6 +432,14 @@ def ensemble_report() -> None:
         fig.tight_layout()
         fig.savefig(RESULTS / f"ensemble_{method}_d0{d0:g}.png")
         plt.close(fig)
+    lines += ["\n## False zero-pressure samples at the three sensor heights, summed over the members\n",
+              "p = 0 while the sensor's wall particle has at least 5 fluid neighbours (submerged) or at least "
+              "as many as under the still column (fully covered), as in `peaks.md`.\n",
+              "| method | d0 [m] | members | sensor y [m] | false zeros / submerged samples | "
+              "false zeros / fully covered samples |", "|---|---|---|---|---|---|"]
+    for (method, d0), (ys, fz, n) in sorted(zeros.items()):
+        for y, (a, b, c, d) in zip(ys, fz):
+            lines.append(f"| {method} | {d0:g} | {n} | {y:g} | {a} / {b} | {c} / {d} |")
     (RESULTS / "ensemble.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -435,6 +457,8 @@ def main() -> None:
     sub.add_parser("report")
     sub.add_parser("martinMoyce", help="surge front of a Martin & Moyce column against the experiment")
     add_ensemble_commands(sub, METHODS, "CISPH-HS-ASA", 0.004, members=8)
+    sub.choices["ensemble"].add_argument("--wall-test", choices=["eq19", "tangential"], default="eq19",
+                                         help="ASA's test of wall particles (tangential: not in the paper)")
     a = ap.parse_args()
     if a.cmd == "run":
         for d0 in a.d0:
@@ -446,7 +470,9 @@ def main() -> None:
                 for m in a.methods:
                     run_one(m, d0, 0.5, max_co=co, folder=STABILITY)
     elif a.cmd == "ensemble":
-        run_members(lambda k: run_member(k, a.jitter, a.method, a.d0),
+        if a.wall_test != "eq19" and a.method != "CISPH-HS-ASA":
+            ap.error("--wall-test applies to CISPH-HS-ASA only")
+        run_members(lambda k: run_member(k, a.jitter, a.method, a.d0, a.wall_test),
                     range(a.first_seed, a.first_seed + a.members), a.jobs)
     elif a.cmd == "ensembleReport":
         ensemble_report()
