@@ -430,7 +430,8 @@ def ensemble_report() -> None:
         ax.set_title(f"{method}, d0 = {d0:g} m: members (grey) and their mean")
         ax.legend(fontsize=7, loc="upper right")
         fig.tight_layout()
-        fig.savefig(RESULTS / f"ensemble_{method}_d0{d0:g}.png")
+        slug = method.replace(" (wallTest ", "_wall").replace(")", "")
+        fig.savefig(RESULTS / f"ensemble_{slug}_d0{d0:g}.png")
         plt.close(fig)
     lines += ["\n## False zero-pressure samples at the three sensor heights, summed over the members\n",
               "p = 0 while the sensor's wall particle has at least 5 fluid neighbours (submerged) or at least "
