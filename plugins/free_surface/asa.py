@@ -23,10 +23,10 @@ Applied to wall particles too, as the density test is. ``wallTest`` chooses how:
 """
 from __future__ import annotations
 
-import numba as nb
-import numpy as np
 from typing import Literal
 
+import numba as nb
+import numpy as np
 from pydantic import Field
 
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
