@@ -230,3 +230,10 @@ def test_flip_through_calibration_trial_moves_the_sensors_with_the_wall(tmp_path
     assert milder.particle_dict.walls["flume"].points[2] == pytest.approx((1.8, 0.12))   # 1:10 from x = 0.6 m
     with pytest.raises(ValueError, match="behind the wall"):
         study.trial_case(1.75, 0.07, 0.01, tmp_path / "bad", slope=10)
+    sloped = load_case(study.trial_case(1.8, 0.08, 0.01, tmp_path / "sloped", slope=10, on_slope=True))
+    flume = sloped.particle_dict.walls["flume"].points
+    assert flume[2] == pytest.approx((1.8, 0.12)) and flume[3] == pytest.approx((1.8, 0.12))  # no shelf
+    assert min(y for _, y in {fo.name: fo.settings for fo in sloped.function_objects}["wallArray"].probeLocations) \
+        == pytest.approx(0.13)
+    with pytest.raises(ValueError, match="not at the wall"):
+        study.trial_case(1.7, 0.08, 0.01, tmp_path / "bad2", slope=10, on_slope=True)
