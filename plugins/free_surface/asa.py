@@ -52,30 +52,25 @@ def neighbour_offset_sums(indptr, dx, dy, w):
 
 
 @nb.njit(cache=True, parallel=True)
-def wall_tangential_sums(indptr, j, dx, dy, w, kind, wall, dummy):
-    """For each wall particle: |sum_j x_ij . t_i| with t_i the wall tangent, taken
-    normal to the mean offset of its dummy neighbours; -1 where a wall particle has
-    no dummy neighbour, and for every other particle."""
+def dummy_offsets(indptr, j, dx, dy, w, kind, wall, dummy):
+    """For each wall particle: sum_j (x_j - x_i) over its dummy neighbours inside
+    the support, which points out of the fluid (dummies lie behind the wall);
+    zero for every other particle."""
     n = indptr.shape[0] - 1
-    out = np.full(n, -1.0)
+    ox = np.zeros(n)
+    oy = np.zeros(n)
     for i in nb.prange(n):
         if kind[i] != wall:
             continue
-        sx = 0.0
-        sy = 0.0
-        ox = 0.0
-        oy = 0.0
+        a = 0.0
+        b = 0.0
         for k in range(indptr[i], indptr[i + 1]):
-            if w[k] > 0.0:
-                sx += dx[k]
-                sy += dy[k]
-                if kind[j[k]] == dummy:
-                    ox -= dx[k]
-                    oy -= dy[k]
-        norm = np.sqrt(ox * ox + oy * oy)
-        if norm > 0.0:
-            out[i] = abs(-sx * oy + sy * ox) / norm
-    return out
+            if w[k] > 0.0 and kind[j[k]] == dummy:
+                a -= dx[k]
+                b -= dy[k]
+        ox[i] = a
+        oy[i] = b
+    return ox, oy
 
 
 class ASASettings(PluginSettings):
@@ -104,7 +99,9 @@ class AsymmetryDetector(FreeSurfaceDetector):
         asym = (np.abs(sx) > alpha) | (np.abs(sy) > alpha)
         if s.wallTest == "tangential":
             n = state.nbr
-            st = wall_tangential_sums(n.indptr, n.j, n.dx, n.dy, n.w, state.kind, WALL, DUMMY)
-            walls = st >= 0.0
-            asym[walls] = st[walls] > alpha
+            ox, oy = dummy_offsets(n.indptr, n.j, n.dx, n.dy, n.w, state.kind, WALL, DUMMY)
+            norm = np.sqrt(ox * ox + oy * oy)
+            walls = norm > 0.0   # wall particles with a dummy neighbour
+            along = np.abs(-sx[walls] * oy[walls] + sy[walls] * ox[walls]) / norm[walls]   # |sum x_ij . t_i|
+            asym[walls] = along > alpha
         return (low | (band & asym)) & (state.kind != DUMMY)
