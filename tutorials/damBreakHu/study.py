@@ -356,9 +356,7 @@ def ensemble_report() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sphfoam.post.signals import false_zeros, moving_average
-
-    from sphfoam.post.signals import submerged_samples
+    from sphfoam.post.signals import false_zeros, moving_average, submerged_samples
 
     groups, zeros = {}, {}
     for key, runs in completed_members(ENSEMBLE).items():

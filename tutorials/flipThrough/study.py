@@ -87,7 +87,7 @@ def trial_case(wall: float, shelf: float, d0: float, dst: Path, ramp: float = 1,
                              f"not at the wall's {wall:g} m")
         slope_end = wall
     elif slope_end >= wall:
-        raise ValueError(f"a 1:{slope:g} slope reaches the shelf at x = {0.6 + slope * shelf_y:g} m, "
+        raise ValueError(f"a 1:{slope:g} slope reaches the shelf at x = {slope_end:g} m, "
                          f"behind the wall at {wall:g} m")
     if dst.exists():
         shutil.rmtree(dst)
@@ -169,14 +169,15 @@ def calibration_table() -> None:
     print("\n".join(lines))
 
 
-def mean_level(run: Path, t_impact: float) -> float:
+def mean_level(run: Path, t0: float) -> float:
     """Mean surface elevation [m] at the gauges 1-30 cm from the wall over the
-    wave period that ends half a second before ``t_impact``: the still water
-    level's drift (Eq. 16 does not restore the density) plus the wave set-down."""
+    wave period that ends half a second before ``t0`` (t* = 0, 9 ms before the
+    P3 peak): the still water level's drift (Eq. 16 does not restore the
+    density) plus the wave set-down."""
     locs, t, eta = read_probe_file(run / "postProcessing/gauges/0/eta")
     gap = wall_x(run) - locs[:, 0]
     near = (gap >= 0.01 - 1e-9) & (gap <= 0.3 + 1e-9)
-    sel = (t > t_impact - 0.5 - PERIOD) & (t <= t_impact - 0.5)
+    sel = (t > t0 - 0.5 - PERIOD) & (t <= t0 - 0.5)
     return float(np.nanmean(eta[sel][:, near]))
 
 
