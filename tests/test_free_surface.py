@@ -106,3 +106,21 @@ def test_tangential_wall_test_flags_the_water_line():
     st = _wall_state(x, kind, probe)
     tangential = AsymmetryDetector(AsymmetryDetector.Settings(wallTest="tangential"), setup_ctx(D0))
     assert tangential.detect(st)[probe]
+
+
+def test_apply_to_walls_keeps_eq19_for_wall_particles_only():
+    """``applyTo walls``: a fluid particle in the density band with symmetric
+    neighbours falls back to Eq. 9 (free surface), while a covered wall particle
+    in the band is still kept in the PPE by Eq. 19, as with ``applyTo all``."""
+    x, kind, wall_probe = _wall_scene(gap=0.0, fluid_top=20)
+    st = _wall_state(x, kind, wall_probe)
+    fluid_probe = int(np.flatnonzero((kind == 0) & np.isclose(x[:, 0], -4 * D0) & np.isclose(x[:, 1], 10 * D0))[0])
+    st.rho_star[fluid_probe] = 0.95 * RHO0
+    ctx = setup_ctx(D0)
+    paper = AsymmetryDetector(AsymmetryDetector.Settings(), ctx).detect(st)
+    walls = AsymmetryDetector(AsymmetryDetector.Settings(applyTo="walls"), ctx).detect(st)
+    assert not paper[fluid_probe] and walls[fluid_probe]
+    assert not paper[wall_probe] and not walls[wall_probe]
+    untouched = np.ones(len(x), bool)
+    untouched[fluid_probe] = False
+    assert np.array_equal(paper[untouched], walls[untouched])

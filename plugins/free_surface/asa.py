@@ -20,6 +20,16 @@ Applied to wall particles too, as the density test is. ``wallTest`` chooses how:
   tangential sum (fluid below, none above). The outward normal is the mean
   offset of the particle's dummy neighbours, which lie behind the wall; a wall
   particle with no dummy neighbour keeps the Eq. 19 test.
+
+``applyTo`` chooses which particles Eq. 19 may keep in the PPE:
+
+* ``all`` (the paper): fluid and wall particles.
+* ``walls`` (not in the paper): wall particles only; fluid particles keep Eq. 9
+  alone, as in CISPH-HS. With Eq. 19 on fluid particles, the dilated third row
+  under the initial surface (0.98-0.99 rho0, symmetric neighbours) stays in the
+  PPE, and at the dam break's left wall the contact line then throws fluid
+  particles up in an arc (tutorials/damBreakHu/README.md); the false zeros at a
+  sensor are wall particles, which this keeps under Eq. 19.
 """
 from __future__ import annotations
 
@@ -30,7 +40,7 @@ import numpy as np
 from pydantic import Field
 
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
-from sphfoam.particles import DUMMY, WALL
+from sphfoam.particles import DUMMY, FLUID, WALL
 
 
 @nb.njit(cache=True, parallel=True)
@@ -82,6 +92,9 @@ class ASASettings(PluginSettings):
     wallTest: Literal["eq19", "tangential"] = Field(
         "eq19", description="wall particles: both sums of Eq. 19 (eq19, the paper) or the sum along the "
                             "wall only (tangential)")
+    applyTo: Literal["all", "walls"] = Field(
+        "all", description="particles Eq. 19 may keep in the PPE: fluid and wall (all, the paper) or wall "
+                           "particles only (walls: fluid particles keep Eq. 9 alone)")
 
 
 class AsymmetryDetector(FreeSurfaceDetector):
@@ -104,4 +117,6 @@ class AsymmetryDetector(FreeSurfaceDetector):
             walls = norm > 0.0   # wall particles with a dummy neighbour
             along = np.abs(-sx[walls] * oy[walls] + sy[walls] * ox[walls]) / norm[walls]   # |sum x_ij . t_i|
             asym[walls] = along > alpha
+        if s.applyTo == "walls":
+            asym[state.kind == FLUID] = True   # Eq. 9 alone for the fluid
         return (low | (band & asym)) & (state.kind != DUMMY)
