@@ -2,7 +2,7 @@
 import numpy as np
 
 from sphfoam.operators.collision import collision_velocity
-from sphfoam.post.signals import false_zeros, noise, peak
+from sphfoam.post.signals import ensemble_traces, false_zeros, noise, peak
 
 
 def test_peak_and_false_zeros():
@@ -51,3 +51,14 @@ def test_still_water_cover_counts_the_fluid_in_a_wall_particles_support():
     assert still_water_cover(x, kind, mid, 2.4 * d0) == 8
     # the smallest count over the given wall particles: the end one sees fewer
     assert still_water_cover(x, kind, np.r_[mid, len(fluid)], 2.4 * d0) < 8
+
+
+def test_ensemble_traces_share_a_grid_up_to_the_shortest_member():
+    """Members on their own (uneven) steps are interpolated onto one grid that
+    ends with the shortest member, so their mean can be taken sample by sample."""
+    t1 = np.array([0.0, 0.3e-4, 1.1e-4, 2.0e-4, 5.0e-4])
+    t2 = np.linspace(0.0, 3.05e-4, 7)
+    grid, on_grid = ensemble_traces([(t1, 2.0 * t1), (t2, -t2 + 1.0)], step=1e-4)
+    assert np.allclose(grid, [0.0, 1e-4, 2e-4, 3e-4])
+    assert on_grid.shape == (2, 4)
+    assert np.allclose(on_grid[0], 2.0 * grid) and np.allclose(on_grid[1], 1.0 - grid)

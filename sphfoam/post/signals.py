@@ -53,3 +53,11 @@ def moving_average(t: np.ndarray, p: np.ndarray, window: float) -> np.ndarray:
         return p.copy()
     k = max(1, int(round(window / np.median(np.diff(t)))))
     return np.convolve(p, np.ones(k) / k, mode="same")
+
+
+def ensemble_traces(traces, step: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
+    """The members' traces ``[(t, p), ...]`` (each on its own time steps)
+    interpolated onto a common grid of ``step`` seconds up to the shortest
+    member's end: returns (grid, array of shape (members, len(grid)))."""
+    grid = np.arange(0.0, min(t[-1] for t, _ in traces), step)
+    return grid, np.array([np.interp(grid, t, p) for t, p in traces])

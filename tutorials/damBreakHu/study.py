@@ -6,6 +6,7 @@ matrix and report it against the experiment and the paper (§5.1-5.2, Tables 2-3
     python tutorials/damBreakHu/study.py report          # results/*.md, results/*.png
     python tutorials/damBreakHu/study.py martinMoyce     # surge front against Martin & Moyce (1952)
     python tutorials/damBreakHu/study.py ensemble --members 8 --jobs 2   # perturbed runs, runs_ensemble/
+    python tutorials/damBreakHu/study.py ensemble --apply-to walls [--wall-test tangential]   # ASA options
     python tutorials/damBreakHu/study.py ensembleReport  # results/ensemble.md, results/ensemble.png
 
 Each run is a copy of this case in runs/<method>_d0<d0>/ (method and d0 edited),
@@ -15,11 +16,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 
-from sphfoam.particles import WALL
+from sphfoam.particles import FLUID, WALL
 from sphfoam.post.variants import add_ensemble_commands, completed_members, run_members, run_variant
 
 HERE = Path(__file__).resolve().parent
@@ -56,6 +58,18 @@ def load(run: Path):
     locs, t, p = read_probe_file(run / "postProcessing/pressureA/0/p")
     _, _, wet = read_probe_file(run / "postProcessing/pressureA/0/fluidNeighbours")
     return locs, t, p, wet
+
+
+def ejected(run: Path, t: str = "0.1") -> int | None:
+    """Fluid particles more than 5 mm above the initial column top at ``t`` (the
+    arc thrown up at the left wall by Eq. 19 on fluid particles; none is there
+    with Eq. 9 alone); None where the time directory is missing."""
+    from sphfoam.runner import read_state
+
+    if not (run / t / "particles.vtu").is_file():
+        return None
+    ps, _, _ = read_state(run / t / "particles.vtu")
+    return int(((ps.kind == FLUID) & (ps.x[:, 1] > COLUMN_H + 0.005)).sum())
 
 
 def fully_covered(run: Path) -> int:
@@ -324,14 +338,20 @@ def martin_moyce() -> None:
 ENSEMBLE = HERE / "runs_ensemble"
 
 
-def run_member(seed: int, jitter: float, method: str, d0: float, wall_test: str = "eq19") -> Path:
+def run_member(seed: int, jitter: float, method: str, d0: float, wall_test: str = "eq19",
+               apply_to: str = "all") -> Path:
     """One ensemble member: the case with its fluid particles offset at random by
     at most ``jitter`` d0 (``particleDict`` ``jitterByD0``, ``seed``). With
     ``wall_test`` tangential the ASA detector tests wall particles along the wall
-    only (``plugins/free_surface/asa.py``)."""
-    variant = f"wallTest {wall_test}" if wall_test != "eq19" else None
-    dst = ENSEMBLE / (f"{method}_d0{d0:g}" + (f"_wall{wall_test}" if variant else "") + f"_seed{seed}")
-    append = {"system/sphSchemes": f"freeSurface {{ type asa; wallTest {wall_test}; }}"} if variant else None
+    only; with ``apply_to`` walls it applies Eq. 19 to wall particles only
+    (``plugins/free_surface/asa.py``; neither is in the paper)."""
+    options = {k: v for k, v, paper in (("wallTest", wall_test, "eq19"), ("applyTo", apply_to, "all"))
+               if v != paper}
+    variant = "; ".join(f"{k} {v}" for k, v in options.items()) or None
+    tag = "".join(f"_{'wall' if k == 'wallTest' else 'apply'}{v}" for k, v in options.items())
+    dst = ENSEMBLE / (f"{method}_d0{d0:g}{tag}_seed{seed}")
+    entries = "".join(f" {k} {v};" for k, v in options.items())
+    append = {"system/sphSchemes": f"freeSurface {{ type asa;{entries} }}"} if variant else None
     run_variant(HERE, dst, {"system/sphSchemes": {"method": method},
                             "system/particleDict": {"d0": f"{d0:g}", "jitterByD0": f"{jitter:g}", "seed": str(seed)}},
                 label={"method": method, "d0": d0, "seed": seed, "jitterByD0": jitter, "variant": variant},
@@ -356,7 +376,7 @@ def ensemble_report() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sphfoam.post.signals import false_zeros, moving_average, submerged_samples
+    from sphfoam.post.signals import ensemble_traces, false_zeros, moving_average, submerged_samples
 
     groups, zeros = {}, {}
     for key, runs in completed_members(ENSEMBLE).items():
@@ -364,7 +384,7 @@ def ensemble_report() -> None:
         fz = None
         for info, run in runs:
             locs, t, p, wet = load(run)
-            groups[key].append((info, t, p[:, 0], wet[:, 0]))
+            groups[key].append((info, t, p[:, 0], wet[:, 0], run))
             cover = fully_covered(run)
             counts = np.array([[false_zeros(p[:, k], wet[:, k]), submerged_samples(wet[:, k]),
                                 false_zeros(p[:, k], wet[:, k], cover), submerged_samples(wet[:, k], cover)]
@@ -387,28 +407,28 @@ def ensemble_report() -> None:
              "tolerances 15 % and 0.015 s (1st), 15 % and 0.03 s (2nd). 'out' marks a peak outside them.\n"]
     for (method, d0), members in sorted(groups.items()):
         lines += [f"\n## {method}, d0 = {d0:g} m, {len(members)} members, jitterByD0 = {members[0][0]['jitterByD0']:g}\n",
-                  "| seed | raw 1st | raw 2nd | 5 ms 1st | 5 ms 2nd | false zeros | wall s |",
-                  "|---|---|---|---|---|---|---|"]
+                  "| seed | raw 1st | raw 2nd | 5 ms 1st | 5 ms 2nd | false zeros | ejected at 0.1 s | wall s |",
+                  "|---|---|---|---|---|---|---|---|"]
         pk = []
-        for info, t, p, wet in members:
+        for info, t, p, wet, run in members:
             e = ensemble_peaks(t, p)
             pk.append(e)
             lines.append(f"| {info['seed']} | {verdict(*e['raw1'], '1')} | {verdict(*e['raw2'], '2')} | "
                          f"{verdict(*e['avg1'], '1')} | {verdict(*e['avg2'], '2')} | {false_zeros(p, wet)} | "
-                         f"{info['wall_s']:.0f} |")
+                         f"{ejected(run)} | {info['wall_s']:.0f} |")
         for key in ("raw1", "raw2", "avg1", "avg2"):
             tv = np.array([e[key][0] for e in pk])
             pv = np.array([e[key][1] for e in pk])
             lines.append(f"\n{key}: mean {pv.mean():.0f} Pa (sd {pv.std(ddof=1) if len(pv) > 1 else 0:.0f}, "
                          f"range {pv.min():.0f}-{pv.max():.0f}) at {tv.mean():.3f} s "
                          f"(sd {tv.std(ddof=1) if len(tv) > 1 else 0:.3f} s)")
-        grid = np.arange(0.0, min(t[-1] for _, t, _, _ in members), 1e-4)
-        mean = np.mean([np.interp(grid, t, p) for _, t, p, _ in members], axis=0)
+        grid, on_grid = ensemble_traces([(t, p) for _, t, p, _, _ in members])
+        mean = on_grid.mean(axis=0)
         e = ensemble_peaks(grid, mean)
         lines += ["\nPeaks of the ensemble-mean trace (members interpolated on a 0.1 ms grid, then averaged):\n",
                   f"- raw: 1st {verdict(*e['raw1'], '1')}; 2nd {verdict(*e['raw2'], '2')}",
                   f"- 5 ms average: 1st {verdict(*e['avg1'], '1')}; 2nd {verdict(*e['avg2'], '2')}"]
-        spread = np.std([np.interp(grid, t, p) for _, t, p, _ in members], axis=0, ddof=1)
+        spread = on_grid.std(axis=0, ddof=1)
         lines += ["\nThe mean trace over time windows, and the members' spread about it (sd, averaged over the window):\n",
                   "| window [s] | mean p at A [Pa] | sd of the members [Pa] |", "|---|---|---|"]
         for a, b in ((0.33, 0.36), (0.36, 0.40), (0.40, 0.50), (0.50, 0.70), (0.70, 0.80), (0.80, 1.00)):
@@ -416,7 +436,7 @@ def ensemble_report() -> None:
             if w.any():
                 lines.append(f"| {a:.2f}-{b:.2f} | {mean[w].mean():.0f} | {spread[w].mean():.0f} |")
         fig, ax = plt.subplots(figsize=(8, 3.2), dpi=110)
-        for _, t, p, _ in members:
+        for _, t, p, _, _ in members:
             ax.plot(t, p, lw=0.3, color="0.75")
         ax.plot(grid, mean, lw=0.8, color="b", label=f"mean of {len(members)} members")
         ax.plot(grid, moving_average(grid, mean, 0.005), lw=1.2, color="k", label="its 5 ms average")
@@ -428,7 +448,7 @@ def ensemble_report() -> None:
         ax.set_title(f"{method}, d0 = {d0:g} m: members (grey) and their mean")
         ax.legend(fontsize=7, loc="upper right")
         fig.tight_layout()
-        slug = method.replace(" (wallTest ", "_wall").replace(")", "")
+        slug = re.sub(r"[ ;()]+", "_", method.replace("wallTest ", "wall").replace("applyTo ", "apply")).strip("_")
         fig.savefig(RESULTS / f"ensemble_{slug}_d0{d0:g}.png")
         plt.close(fig)
     lines += ["\n## False zero-pressure samples at the three sensor heights, summed over the members\n",
@@ -458,6 +478,8 @@ def main() -> None:
     add_ensemble_commands(sub, METHODS, "CISPH-HS-ASA", 0.004, members=8)
     sub.choices["ensemble"].add_argument("--wall-test", choices=["eq19", "tangential"], default="eq19",
                                          help="ASA's test of wall particles (tangential: not in the paper)")
+    sub.choices["ensemble"].add_argument("--apply-to", choices=["all", "walls"], default="all",
+                                         help="particles ASA's Eq. 19 applies to (walls: not in the paper)")
     a = ap.parse_args()
     if a.cmd == "run":
         for d0 in a.d0:
@@ -469,9 +491,9 @@ def main() -> None:
                 for m in a.methods:
                     run_one(m, d0, 0.5, max_co=co, folder=STABILITY)
     elif a.cmd == "ensemble":
-        if a.wall_test != "eq19" and a.method != "CISPH-HS-ASA":
-            ap.error("--wall-test applies to CISPH-HS-ASA only")
-        run_members(lambda k: run_member(k, a.jitter, a.method, a.d0, a.wall_test),
+        if (a.wall_test != "eq19" or a.apply_to != "all") and a.method != "CISPH-HS-ASA":
+            ap.error("--wall-test and --apply-to apply to CISPH-HS-ASA only")
+        run_members(lambda k: run_member(k, a.jitter, a.method, a.d0, a.wall_test, a.apply_to),
                     range(a.first_seed, a.first_seed + a.members), a.jobs)
     elif a.cmd == "ensembleReport":
         ensemble_report()
