@@ -1,15 +1,20 @@
 """Dam break after Hu & Kashiwagi (2004), CISPH-HS-ASA at d0 = 4 mm (issue 3),
 and the surge front of a Martin & Moyce (1952) column (default suite, 20 s).
 
-Slow (about 6 minutes on 2 cores): ``pytest -m slow``. Tolerances are the issue's,
-set against the experiment (mean of 8 runs): first peak 1576.9 Pa at 0.348 s,
-second peak 1192.3 Pa at 0.750 s."""
+Slow (about 6 minutes on 2 cores for the single run, 8 more for the ensemble):
+``pytest -m slow``. Tolerances are the issue's, set against the experiment (mean
+of 8 runs): first peak 1576.9 Pa at 0.348 s, second peak 1192.3 Pa at 0.750 s.
+The experiment's mean is matched by the mean trace of 8 runs whose fluid
+particles start up to 4 um apart (a single run's peak is mostly a noise maximum:
+tutorials/damBreakHu/README.md)."""
+import os
+
 import numpy as np
 import pytest
 
 from sphfoam.config.case import load_case
 from sphfoam.io.probefile import read_probe_file
-from sphfoam.post.signals import false_zeros, peak
+from sphfoam.post.signals import ensemble_traces, false_zeros, peak
 from sphfoam.runner import Log, run_case
 
 
@@ -23,10 +28,53 @@ def dam_break(tmp_path_factory):
     return t, p[:, 0], wet[:, 0]
 
 
+PEAKS = pytest.mark.parametrize("window,t_exp,p_exp,dt_tol", [((0.25, 0.5), 0.348, 1576.9, 0.015),
+                                                              ((0.55, 0.95), 0.750, 1192.3, 0.03)],
+                                ids=["first_peak", "second_peak"])
+
+
+@pytest.fixture(scope="module")
+def dam_break_ensemble(tmp_path_factory):
+    """The mean trace at A of 8 members: the shipped case with jitterByD0 0.001,
+    seeds 1-8, two serial runs at a time (``study.py ensemble``'s members)."""
+    from conftest import copy_tutorial
+    from sphfoam.post.variants import run_members, run_variant
+
+    base = tmp_path_factory.mktemp("dbe")
+    src = copy_tutorial("damBreakHu", base / "damBreakHu")
+
+    def member(seed):
+        dst = base / f"seed{seed}"
+        info = run_variant(src, dst, {"system/particleDict": {"jitterByD0": "0.001", "seed": str(seed)}})
+        assert info["rc"] == 0, f"member {seed}: {info['failure']}"
+        _, t, p = read_probe_file(dst / "postProcessing/pressureA/0/p")
+        return t, p[:, 0]
+
+    threads = os.environ.get("NUMBA_NUM_THREADS")
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    try:
+        traces = run_members(member, range(1, 9), jobs=2)
+    finally:
+        if threads is None:
+            del os.environ["NUMBA_NUM_THREADS"]
+        else:
+            os.environ["NUMBA_NUM_THREADS"] = threads
+    grid, on_grid = ensemble_traces(traces)
+    return grid, on_grid.mean(axis=0)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("window,t_exp,p_exp,dt_tol", [((0.25, 0.5), 0.348, 1576.9, 0.015),
-                                                        ((0.55, 0.95), 0.750, 1192.3, 0.03)],
-                         ids=["first_peak", "second_peak"])
+@PEAKS
+def test_ensemble_mean_peak(dam_break_ensemble, window, t_exp, p_exp, dt_tol):
+    t, p = dam_break_ensemble
+    tp, pp = peak(t, p, *window)
+    print(f"mean of 8 members: peak {pp:.0f} Pa at {tp:.3f} s (experiment {p_exp} Pa at {t_exp} s)")
+    assert abs(tp - t_exp) <= dt_tol
+    assert abs(pp / p_exp - 1) <= 0.15
+
+
+@pytest.mark.slow
+@PEAKS
 def test_peak(dam_break, window, t_exp, p_exp, dt_tol):
     t, p, _ = dam_break
     tp, pp = peak(t, p, *window)
