@@ -96,3 +96,27 @@ def add_ensemble_commands(sub, methods, method: str, d0: float, members: int) ->
     en.add_argument("--d0", type=float, default=d0)
     en.add_argument("--jobs", type=int, default=2, help="runs at once (each is serial)")
     sub.add_parser("ensembleReport")
+
+
+ASA_PAPER = {"wallTest": "eq19", "applyTo": "all"}   # the paper's ASA (plugins/free_surface/asa.py)
+
+
+def asa_variant(wall_test: str = "eq19", apply_to: str = "all") -> tuple[str | None, str, dict | None]:
+    """An ensemble member's ASA options that differ from the paper's, as
+    (label "wallTest tangential; applyTo walls" or None, run-name tag
+    "_walltangential_applywalls" or "", ``run_variant``'s ``append``)."""
+    options = {k: v for k, v in (("wallTest", wall_test), ("applyTo", apply_to)) if v != ASA_PAPER[k]}
+    if not options:
+        return None, "", None
+    label = "; ".join(f"{k} {v}" for k, v in options.items())
+    tag = "".join(f"_{'wall' if k == 'wallTest' else 'apply'}{v}" for k, v in options.items())
+    entries = "".join(f" {k} {v};" for k, v in options.items())
+    return label, tag, {"system/sphSchemes": f"freeSurface {{ type asa;{entries} }}"}
+
+
+def add_asa_options(parser) -> None:
+    """``--wall-test`` and ``--apply-to`` of an ``ensemble`` subcommand (CISPH-HS-ASA only)."""
+    parser.add_argument("--wall-test", choices=["eq19", "tangential"], default="eq19",
+                        help="ASA's test of wall particles (tangential: not in the paper)")
+    parser.add_argument("--apply-to", choices=["all", "walls"], default="all",
+                        help="particles ASA's Eq. 19 applies to (walls: not in the paper)")

@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from sphfoam.particles import FLUID, WALL
-from sphfoam.post.variants import add_ensemble_commands, completed_members, run_members, run_variant
+from sphfoam.post.variants import (add_asa_options, add_ensemble_commands, asa_variant, completed_members,
+                                   run_members, run_variant)
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -345,13 +346,8 @@ def run_member(seed: int, jitter: float, method: str, d0: float, wall_test: str 
     ``wall_test`` tangential the ASA detector tests wall particles along the wall
     only; with ``apply_to`` walls it applies Eq. 19 to wall particles only
     (``plugins/free_surface/asa.py``; neither is in the paper)."""
-    options = {k: v for k, v, paper in (("wallTest", wall_test, "eq19"), ("applyTo", apply_to, "all"))
-               if v != paper}
-    variant = "; ".join(f"{k} {v}" for k, v in options.items()) or None
-    tag = "".join(f"_{'wall' if k == 'wallTest' else 'apply'}{v}" for k, v in options.items())
+    variant, tag, append = asa_variant(wall_test, apply_to)
     dst = ENSEMBLE / (f"{method}_d0{d0:g}{tag}_seed{seed}")
-    entries = "".join(f" {k} {v};" for k, v in options.items())
-    append = {"system/sphSchemes": f"freeSurface {{ type asa;{entries} }}"} if variant else None
     run_variant(HERE, dst, {"system/sphSchemes": {"method": method},
                             "system/particleDict": {"d0": f"{d0:g}", "jitterByD0": f"{jitter:g}", "seed": str(seed)}},
                 label={"method": method, "d0": d0, "seed": seed, "jitterByD0": jitter, "variant": variant},
@@ -476,10 +472,7 @@ def main() -> None:
     sub.add_parser("report")
     sub.add_parser("martinMoyce", help="surge front of a Martin & Moyce column against the experiment")
     add_ensemble_commands(sub, METHODS, "CISPH-HS-ASA", 0.004, members=8)
-    sub.choices["ensemble"].add_argument("--wall-test", choices=["eq19", "tangential"], default="eq19",
-                                         help="ASA's test of wall particles (tangential: not in the paper)")
-    sub.choices["ensemble"].add_argument("--apply-to", choices=["all", "walls"], default="all",
-                                         help="particles ASA's Eq. 19 applies to (walls: not in the paper)")
+    add_asa_options(sub.choices["ensemble"])
     a = ap.parse_args()
     if a.cmd == "run":
         for d0 in a.d0:

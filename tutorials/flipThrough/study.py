@@ -6,6 +6,7 @@ snapshots at t* = -800, 0, 200, 500 and report p* at P1-P4 against the paper.
     python tutorials/flipThrough/study.py report                  # results/*.md, results/*.png
     python tutorials/flipThrough/study.py ensemble --members 4    # perturbed CISPH-HS runs, runs_ensemble/
     python tutorials/flipThrough/study.py ensemble --members 1 --first-seed 0 --jitter 0   # and the unperturbed one
+    python tutorials/flipThrough/study.py ensemble --method CISPH-HS-ASA --apply-to walls   # an ASA option
     python tutorials/flipThrough/study.py ensembleReport          # results/ensemble.md
 
 Each run is a copy of this case in runs/<method>_d0<d0>/ (method and d0 edited).
@@ -26,7 +27,8 @@ import numpy as np
 
 from sphfoam.io.probefile import read_probe_file
 from sphfoam.post.signals import false_zeros, submerged_samples
-from sphfoam.post.variants import add_ensemble_commands, completed_members, run_members, run_variant, set_entry
+from sphfoam.post.variants import (add_asa_options, add_ensemble_commands, asa_variant, completed_members,
+                                   run_members, run_variant, set_entry)
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -51,19 +53,25 @@ MAX_DT = {0.005: 3.5e-4, 0.01: 5e-4}     # still water stays still below these (
 ENSEMBLE = HERE / "runs_ensemble"
 
 
-def run_one(method: str, d0: float, end_time: float | None, seed: int | None = None, jitter: float = 0.0) -> Path:
+def run_one(method: str, d0: float, end_time: float | None, seed: int | None = None, jitter: float = 0.0,
+            wall_test: str = "eq19", apply_to: str = "all") -> Path:
     """One run of ``method`` at ``d0`` in runs/; with a ``seed``, an ensemble
     member in runs_ensemble/ (fluid particles offset at random by at most
-    ``jitter`` d0; seed 0 with jitter 0 is the unperturbed run)."""
-    dst = run_dir(method, d0) if seed is None else ENSEMBLE / f"{method}_d0{d0:g}_seed{seed}"
+    ``jitter`` d0; seed 0 with jitter 0 is the unperturbed run), optionally with
+    ASA options other than the paper's (``asa_variant``; members only)."""
+    variant, tag, append = asa_variant(wall_test, apply_to)
+    if variant and seed is None:
+        raise ValueError("ASA options are for ensemble members (runs_ensemble/)")
+    dst = run_dir(method, d0) if seed is None else ENSEMBLE / f"{method}_d0{d0:g}{tag}_seed{seed}"
     seed = 0 if seed is None else seed
     control = {"maxDeltaT": f"{MAX_DT.get(d0, 3.5e-4 * (d0 / 0.005) ** 0.5):g}"}
     if end_time:
         control["endTime"] = f"{end_time:g}"
     geometry = {"d0": f"{d0:g}", "paddleFoot": f"{d0 / 2:g}", "jitterByD0": f"{jitter:g}", "seed": str(seed)}
-    label = {"method": method, "d0": d0} | ({"seed": seed, "jitterByD0": jitter} if dst.parent == ENSEMBLE else {})
+    label = {"method": method, "d0": d0} | ({"seed": seed, "jitterByD0": jitter, "variant": variant}
+                                            if dst.parent == ENSEMBLE else {})
     run_variant(HERE, dst, {"system/sphSchemes": {"method": method}, "system/particleDict": geometry,
-                            "system/controlDict": control}, label=label)
+                            "system/controlDict": control}, label=label, append=append)
     return dst
 
 
@@ -442,6 +450,7 @@ def main() -> None:
     s.add_argument("--d0", type=float, default=0.005)
     sub.add_parser("report")
     add_ensemble_commands(sub, METHODS, "CISPH-HS", 0.005, members=4)
+    add_asa_options(sub.choices["ensemble"])
     c = sub.add_parser("calibrate", help="a calibration trial with another wall position and shelf depth")
     c.add_argument("--wall", type=float, nargs="+", required=True, help="x of the wall [m]")
     c.add_argument("--shelf", type=float, default=0.07, help="water depth on the shelf [m]")
@@ -467,7 +476,10 @@ def main() -> None:
     elif a.cmd == "snapshots":
         snapshots(a.d0, a.methods)
     elif a.cmd == "ensemble":
-        run_members(lambda k: run_one(a.method, a.d0, None, seed=k, jitter=a.jitter),
+        if (a.wall_test != "eq19" or a.apply_to != "all") and a.method != "CISPH-HS-ASA":
+            ap.error("--wall-test and --apply-to apply to CISPH-HS-ASA only")
+        run_members(lambda k: run_one(a.method, a.d0, None, seed=k, jitter=a.jitter, wall_test=a.wall_test,
+                                      apply_to=a.apply_to),
                     range(a.first_seed, a.first_seed + a.members), a.jobs)
     elif a.cmd == "ensembleReport":
         ensemble_report()
