@@ -25,11 +25,12 @@ Applied to wall particles too, as the density test is. ``wallTest`` chooses how:
 
 * ``all`` (the paper): fluid and wall particles.
 * ``walls`` (not in the paper): wall particles only; fluid particles keep Eq. 9
-  alone, as in CISPH-HS. With Eq. 19 on fluid particles, the dilated third row
-  under the initial surface (0.98-0.99 rho0, symmetric neighbours) stays in the
-  PPE, and at the dam break's left wall the contact line then throws fluid
-  particles up in an arc (tutorials/damBreakHu/README.md); the false zeros at a
-  sensor are wall particles, which this keeps under Eq. 19.
+  alone, as in CISPH-HS. With Eq. 19 on fluid particles, the dilated rows
+  under the initial surface (0.976-0.987 rho0, symmetric neighbours) stay in the
+  PPE, and the surface throws particles up at start-up: an arc at the dam
+  break's left wall, a spray over the flume's still water (the tutorials'
+  READMEs). The false zeros at a sensor are wall particles, which this keeps
+  under Eq. 19.
 """
 from __future__ import annotations
 
