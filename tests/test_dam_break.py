@@ -1,14 +1,12 @@
 """Dam break after Hu & Kashiwagi (2004), CISPH-HS-ASA at d0 = 4 mm (issue 3),
 and the surge front of a Martin & Moyce (1952) column (default suite, 20 s).
 
-Slow (about 6 minutes on 2 cores for the single run, 8 more for the ensemble):
+Slow (about 6 minutes on 2 cores for the single run, 10 more for the ensemble):
 ``pytest -m slow``. Tolerances are the issue's, set against the experiment (mean
 of 8 runs): first peak 1576.9 Pa at 0.348 s, second peak 1192.3 Pa at 0.750 s.
 The experiment's mean is matched by the mean trace of 8 runs whose fluid
 particles start up to 4 um apart (a single run's peak is mostly a noise maximum:
 tutorials/damBreakHu/README.md)."""
-import os
-
 import numpy as np
 import pytest
 
@@ -50,15 +48,7 @@ def dam_break_ensemble(tmp_path_factory):
         _, t, p = read_probe_file(dst / "postProcessing/pressureA/0/p")
         return t, p[:, 0]
 
-    threads = os.environ.get("NUMBA_NUM_THREADS")
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    try:
-        traces = run_members(member, range(1, 9), jobs=2)
-    finally:
-        if threads is None:
-            del os.environ["NUMBA_NUM_THREADS"]
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = threads
+    traces = run_members(member, range(1, 9), jobs=2)   # each `sphfoam run` is serial by default
     grid, on_grid = ensemble_traces(traces)
     return grid, on_grid.mean(axis=0)
 

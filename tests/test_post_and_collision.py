@@ -1,5 +1,6 @@
 """Post-processing measures and the optional collision model."""
 import numpy as np
+import pytest
 
 from sphfoam.operators.collision import collision_velocity
 from sphfoam.post.signals import ensemble_traces, false_zeros, noise, peak
@@ -62,3 +63,15 @@ def test_ensemble_traces_share_a_grid_up_to_the_shortest_member():
     assert np.allclose(grid, [0.0, 1e-4, 2e-4, 3e-4])
     assert on_grid.shape == (2, 4)
     assert np.allclose(on_grid[0], 2.0 * grid) and np.allclose(on_grid[1], 1.0 - grid)
+
+
+def test_asa_variant_names_the_options_and_refuses_other_methods():
+    from sphfoam.post.variants import asa_variant, variant_tag
+
+    assert asa_variant("CISPH-HS-ASA") == (None, "", None)
+    label, tag, append = asa_variant("CISPH-HS-ASA", "tangential", "walls")
+    assert label == "wallTest tangential; applyTo walls" and tag == "_walltangential_applywalls" == variant_tag(label)
+    assert append == {"system/sphSchemes": "freeSurface { type asa; wallTest tangential; applyTo walls; }"}
+    assert asa_variant("CISPH-HS")[0] is None          # the paper's options fit every method
+    with pytest.raises(ValueError, match="CISPH-HS-ASA"):
+        asa_variant("CISPH-HS", apply_to="walls")      # it would replace CISPH-HS's Eq. 9 detector

@@ -99,19 +99,30 @@ def add_ensemble_commands(sub, methods, method: str, d0: float, members: int) ->
 
 
 ASA_PAPER = {"wallTest": "eq19", "applyTo": "all"}   # the paper's ASA (plugins/free_surface/asa.py)
+_SHORT = {"wallTest": "wall", "applyTo": "apply"}
 
 
-def asa_variant(wall_test: str = "eq19", apply_to: str = "all") -> tuple[str | None, str, dict | None]:
+def variant_tag(label: str | None) -> str:
+    """Run-name tag of a variant label: "wallTest tangential; applyTo walls" ->
+    "_walltangential_applywalls"; "" for None (the paper's method)."""
+    if not label:
+        return ""
+    return "".join(f"_{_SHORT[k]}{v}" for k, v in (item.split() for item in label.split("; ")))
+
+
+def asa_variant(method: str, wall_test: str = "eq19", apply_to: str = "all") -> tuple[str | None, str, dict | None]:
     """An ensemble member's ASA options that differ from the paper's, as
-    (label "wallTest tangential; applyTo walls" or None, run-name tag
-    "_walltangential_applywalls" or "", ``run_variant``'s ``append``)."""
+    (label "wallTest tangential; applyTo walls" or None, run-name tag, and
+    ``run_variant``'s ``append``). They need ``method`` CISPH-HS-ASA: the
+    appended ``freeSurface`` entry would replace any other method's detector."""
     options = {k: v for k, v in (("wallTest", wall_test), ("applyTo", apply_to)) if v != ASA_PAPER[k]}
     if not options:
         return None, "", None
+    if method != "CISPH-HS-ASA":
+        raise ValueError(f"--wall-test and --apply-to are options of CISPH-HS-ASA, not of {method}")
     label = "; ".join(f"{k} {v}" for k, v in options.items())
-    tag = "".join(f"_{'wall' if k == 'wallTest' else 'apply'}{v}" for k, v in options.items())
     entries = "".join(f" {k} {v};" for k, v in options.items())
-    return label, tag, {"system/sphSchemes": f"freeSurface {{ type asa;{entries} }}"}
+    return label, variant_tag(label), {"system/sphSchemes": f"freeSurface {{ type asa;{entries} }}"}
 
 
 def add_asa_options(parser) -> None:
@@ -120,3 +131,11 @@ def add_asa_options(parser) -> None:
                         help="ASA's test of wall particles (tangential: not in the paper)")
     parser.add_argument("--apply-to", choices=["all", "walls"], default="all",
                         help="particles ASA's Eq. 19 applies to (walls: not in the paper)")
+
+
+def check_asa_options(ap, args) -> None:
+    """Stop an ``ensemble`` command whose ASA options do not fit its method."""
+    try:
+        asa_variant(args.method, args.wall_test, args.apply_to)
+    except ValueError as e:
+        ap.error(str(e))

@@ -7,7 +7,7 @@ matrix and report it against the experiment and the paper (§5.1-5.2, Tables 2-3
     python tutorials/damBreakHu/study.py martinMoyce     # surge front against Martin & Moyce (1952)
     python tutorials/damBreakHu/study.py ensemble --members 8 --jobs 2   # perturbed runs, runs_ensemble/
     python tutorials/damBreakHu/study.py ensemble --apply-to walls [--wall-test tangential]   # ASA options
-    python tutorials/damBreakHu/study.py ensembleReport  # results/ensemble.md, results/ensemble.png
+    python tutorials/damBreakHu/study.py ensembleReport  # results/ensemble.md, results/ensemble_<method>_d0<d0>.png
 
 Each run is a copy of this case in runs/<method>_d0<d0>/ (method and d0 edited),
 run with `sphfoam run`; its log, wall time and step count are kept there.
@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 from pathlib import Path
 
 import numpy as np
 
 from sphfoam.particles import FLUID, WALL
-from sphfoam.post.variants import (add_asa_options, add_ensemble_commands, asa_variant, completed_members,
-                                   run_members, run_variant)
+from sphfoam.post.variants import (add_asa_options, add_ensemble_commands, asa_variant, check_asa_options,
+                                   completed_members, run_members, run_variant, variant_tag)
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -346,7 +345,7 @@ def run_member(seed: int, jitter: float, method: str, d0: float, wall_test: str 
     ``wall_test`` tangential the ASA detector tests wall particles along the wall
     only; with ``apply_to`` walls it applies Eq. 19 to wall particles only
     (``plugins/free_surface/asa.py``; neither is in the paper)."""
-    variant, tag, append = asa_variant(wall_test, apply_to)
+    variant, tag, append = asa_variant(method, wall_test, apply_to)
     dst = ENSEMBLE / (f"{method}_d0{d0:g}{tag}_seed{seed}")
     run_variant(HERE, dst, {"system/sphSchemes": {"method": method},
                             "system/particleDict": {"d0": f"{d0:g}", "jitterByD0": f"{jitter:g}", "seed": str(seed)}},
@@ -444,7 +443,8 @@ def ensemble_report() -> None:
         ax.set_title(f"{method}, d0 = {d0:g} m: members (grey) and their mean")
         ax.legend(fontsize=7, loc="upper right")
         fig.tight_layout()
-        slug = re.sub(r"[ ;()]+", "_", method.replace("wallTest ", "wall").replace("applyTo ", "apply")).strip("_")
+        info = members[0][0]
+        slug = info["method"] + variant_tag(info.get("variant"))
         fig.savefig(RESULTS / f"ensemble_{slug}_d0{d0:g}.png")
         plt.close(fig)
     lines += ["\n## False zero-pressure samples at the three sensor heights, summed over the members\n",
@@ -484,8 +484,7 @@ def main() -> None:
                 for m in a.methods:
                     run_one(m, d0, 0.5, max_co=co, folder=STABILITY)
     elif a.cmd == "ensemble":
-        if (a.wall_test != "eq19" or a.apply_to != "all") and a.method != "CISPH-HS-ASA":
-            ap.error("--wall-test and --apply-to apply to CISPH-HS-ASA only")
+        check_asa_options(ap, a)
         run_members(lambda k: run_member(k, a.jitter, a.method, a.d0, a.wall_test, a.apply_to),
                     range(a.first_seed, a.first_seed + a.members), a.jobs)
     elif a.cmd == "ensembleReport":

@@ -27,8 +27,8 @@ import numpy as np
 
 from sphfoam.io.probefile import read_probe_file
 from sphfoam.post.signals import false_zeros, submerged_samples
-from sphfoam.post.variants import (add_asa_options, add_ensemble_commands, asa_variant, completed_members,
-                                   run_members, run_variant, set_entry)
+from sphfoam.post.variants import (add_asa_options, add_ensemble_commands, asa_variant, check_asa_options,
+                                   completed_members, run_members, run_variant, set_entry)
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -59,7 +59,7 @@ def run_one(method: str, d0: float, end_time: float | None, seed: int | None = N
     member in runs_ensemble/ (fluid particles offset at random by at most
     ``jitter`` d0; seed 0 with jitter 0 is the unperturbed run), optionally with
     ASA options other than the paper's (``asa_variant``; members only)."""
-    variant, tag, append = asa_variant(wall_test, apply_to)
+    variant, tag, append = asa_variant(method, wall_test, apply_to)
     if variant and seed is None:
         raise ValueError("ASA options are for ensemble members (runs_ensemble/)")
     dst = run_dir(method, d0) if seed is None else ENSEMBLE / f"{method}_d0{d0:g}{tag}_seed{seed}"
@@ -476,8 +476,7 @@ def main() -> None:
     elif a.cmd == "snapshots":
         snapshots(a.d0, a.methods)
     elif a.cmd == "ensemble":
-        if (a.wall_test != "eq19" or a.apply_to != "all") and a.method != "CISPH-HS-ASA":
-            ap.error("--wall-test and --apply-to apply to CISPH-HS-ASA only")
+        check_asa_options(ap, a)
         run_members(lambda k: run_one(a.method, a.d0, None, seed=k, jitter=a.jitter, wall_test=a.wall_test,
                                       apply_to=a.apply_to),
                     range(a.first_seed, a.first_seed + a.members), a.jobs)
