@@ -59,6 +59,7 @@ class StepState:
     rho0: float
     d0: float
     h: float
+    free_surface_before: np.ndarray | None = None   # the previous step's free-surface flags
 
 
 class Plugin:

@@ -102,7 +102,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     rho_n = summation_density(nbr.indptr, nbr.j, nbr.w, ps.m, nbr.w0)
     state = StepState(t=t, dt=0.0, x=ps.x, x_star=None, u=ps.u, u_star=None, rho=rho_n,
                       rho_star=None, m=ps.m, kind=ps.kind, nbr=nbr, rho0=scheme.rho0,
-                      d0=scheme.d0, h=scheme.h)
+                      d0=scheme.d0, h=scheme.h, free_surface_before=ps.free_surface)
     # 3. viscous acceleration
     if scheme.nu > 0:
         cgx, cgy = scheme.correction.corrected_gradients(state)

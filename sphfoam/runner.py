@@ -76,7 +76,7 @@ def scheme_from_case(case: Case) -> Scheme:
 def write_state(path: Path, ps: ParticleSet, t: float, step: int, fields: list[str]) -> None:
     data = {"U": ps.u, "p": ps.p, "rho": ps.rho, "mass": ps.m, "kind": ps.kind, "id": ps.id,
             "freeSurface": ps.free_surface, "body": ps.body}
-    restart = {"U", "p", "mass", "kind", "id"} | ({"body"} if (ps.body >= 0).any() else set())
+    restart = {"U", "p", "mass", "kind", "id", "freeSurface"} | ({"body"} if (ps.body >= 0).any() else set())
     data = {k: v for k, v in data.items() if k in restart or k in fields}
     write_vtu(path, ps.x, data, {"TimeValue": float(t), "step": np.int64(step)})
 

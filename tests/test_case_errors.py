@@ -17,7 +17,7 @@ CASES = [
     ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; freeSurface { type asa; alfaByD0 1; }",
      ["system/sphSchemes", "freeSurface.alfaByD0", "unknown key", "alphaByD0"]),
     ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; freeSurface { type densityThreshold; wallTest eq19; }",
-     ["system/sphSchemes", "freeSurface.wallTest", "'density' or 'fluidNeighbours'"]),
+     ["system/sphSchemes", "freeSurface.wallTest", "'density', 'fluidNeighbours' or 'hysteresis'"]),
     ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; particleShifting { type lind; }",
      ["system/sphSchemes", "particleShifting.type", "Unknown particleShifting type 'lind'", "(fickian none)"]),
     ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; particleShifting { type fickian; A 20; }",

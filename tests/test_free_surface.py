@@ -178,3 +178,45 @@ def test_fluid_neighbours_wall_test_flags_dry_walls_and_walls_beside_surface_flu
         wet = _with_wall_test(paper, wallTest="fluidNeighbours").detect(st)
         assert wet[near].all() and wet[probe]
         assert not paper.detect(st)[probe]
+
+
+def test_hysteresis_wall_test_keeps_a_wall_particle_that_was_wet_and_admits_one_by_the_paper_test():
+    """``hysteresis``: the covered wall particle of the gap scene (0.85 rho0,
+    p = 0 by Eq. 9 and ASA) stays in the PPE if it was in the PPE in the step
+    before, and keeps the paper's flag if it was free surface then (it joins
+    the PPE only by the method's own test). A wall particle that was wet
+    before leaves the PPE once its only fluid neighbours are free surface.
+    Fluid flags never change."""
+    x, kind, probe = _wall_scene(gap=0.4, fluid_top=20)
+    st = _wall_state(x, kind, probe, skin=0.5 * D0)
+    st.rho_star[probe] = 0.85 * RHO0
+    fluid = kind == 0
+    for paper in _detectors():
+        stay = _with_wall_test(paper, wallTest="hysteresis")
+        fs_paper = paper.detect(st)
+        assert fs_paper[probe]
+        st.free_surface_before = np.zeros(len(x), bool)        # everything was in the PPE
+        fs = stay.detect(st)
+        assert not fs[probe] and np.array_equal(fs[fluid], fs_paper[fluid])
+        st.free_surface_before = np.zeros(len(x), bool)
+        st.free_surface_before[probe] = True                  # the probe was free surface
+        assert stay.detect(st)[probe]
+        st.free_surface_before = None                         # no previous step: counts as wet
+        assert not stay.detect(st)[probe]
+    # wet before, but its only fluid neighbours are now free surface: it leaves the PPE
+    x, kind, probe = _wall_scene(gap=0.0, fluid_top=20)
+    st = _wall_state(x, kind, probe)
+    st.rho_star[probe] = 0.85 * RHO0
+    near = (kind == 0) & (np.hypot(x[:, 0] - x[probe, 0], x[:, 1] - x[probe, 1]) < 2.4 * D0)
+    st.rho_star[near] = 0.8 * RHO0
+    st.free_surface_before = np.zeros(len(x), bool)
+    for paper in _detectors():
+        assert _with_wall_test(paper, wallTest="hysteresis").detect(st)[probe]
+    # a dry wall particle above the water that was wet before is free surface again
+    x, kind, probe = _wall_scene(gap=0.0, fluid_top=5)
+    x = np.vstack([x, [[-2.6 * D0, 10 * D0]]])           # an interior fluid particle just past the support
+    kind = np.append(kind, 0)
+    st = _wall_state(x, kind, probe, skin=0.5 * D0)
+    st.free_surface_before = np.zeros(len(x), bool)
+    for paper in _detectors():
+        assert _with_wall_test(paper, wallTest="hysteresis").detect(st)[probe]

@@ -70,6 +70,16 @@ def test_scheme_variant_names_the_options_and_refuses_asa_options_for_other_meth
 
     assert scheme_variant("CISPH-HS-ASA") == (None, "", None)
     assert scheme_variant("CISPH-HS-ASA", {"wallTest": "eq19", "clipNegativePressure": "yes"}) == (None, "", None)
+    # "paper" is each detector's own wall test; the other detector's name for it is refused
+    assert scheme_variant("CISPH-HS", {"wallTest": "density"}) == (None, "", None)
+    assert scheme_variant("CISPH-HS", {"wallTest": "paper"}) == (None, "", None)
+    with pytest.raises(ValueError, match=r"wallTest eq19 is not an option of CISPH-HS's densityThreshold.*"
+                                         r"'paper', 'fluidNeighbours', 'hysteresis'"):
+        scheme_variant("CISPH-HS", {"wallTest": "eq19"})
+    with pytest.raises(ValueError, match="asa detector"):
+        scheme_variant("CISPH-HS-ASA", {"wallTest": "density"})
+    label, tag, _ = scheme_variant("ISPH-HS", {"wallTest": "hysteresis"})
+    assert label == "wallTest hysteresis" and tag == "_wallhysteresis"
     label, tag, append = scheme_variant("CISPH-HS-ASA", {"wallTest": "tangential", "applyTo": "walls"})
     assert label == "wallTest tangential; applyTo walls" and tag == "_walltangential_applywalls" == variant_tag(label)
     assert append == {"system/sphSchemes": "freeSurface { type asa; wallTest tangential; applyTo walls; }"}
@@ -99,7 +109,7 @@ def test_a_variants_appended_entries_override_the_shipped_case(copy_case, tutori
     """``SHIPPED`` is what the tutorials select, and ``run_variant``'s appended
     entries replace the case's own (the last entry of a dictionary wins)."""
     from sphfoam.config.case import load_case
-    from sphfoam.post.variants import SHIPPED, scheme_variant
+    from sphfoam.post.variants import _PAPER_WALL_TEST, SHIPPED, scheme_variant
 
     case = copy_case(tutorial)
     shipped = load_case(case)
@@ -108,7 +118,9 @@ def test_a_variants_appended_entries_override_the_shipped_case(copy_case, tutori
     method = {"damBreakHu": "CISPH-HS-ASA", "flipThrough": "CISPH-HS"}[tutorial]
     detector = {"damBreakHu": "asa", "flipThrough": "densityThreshold"}[tutorial]
     assert shipped.free_surface.type_name == detector
-    assert shipped.free_surface.settings.wallTest == {"asa": SHIPPED["wallTest"], "densityThreshold": "density"}[detector]
+    assert SHIPPED["wallTest"] == "paper"
+    assert shipped.free_surface.settings.wallTest == _PAPER_WALL_TEST[detector]   # the paper's, as shipped
+    assert shipped.free_surface.settings.wallTest == type(shipped.free_surface).Settings().wallTest   # its default
     _, _, append = scheme_variant(method, {"particleShifting": "fickian", "clipNegativePressure": "no",
                                            "wallTest": "fluidNeighbours"})
     sch = case / "system/sphSchemes"

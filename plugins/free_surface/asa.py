@@ -49,7 +49,7 @@ from pydantic import Field
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
 from sphfoam.particles import DUMMY, FLUID, WALL
 
-from .wet_walls import wet_wall_test
+from .wet_walls import wet_wall_hysteresis, wet_wall_test
 
 
 @nb.njit(cache=True, parallel=True)
@@ -98,10 +98,11 @@ class ASASettings(PluginSettings):
     lowerBound: float = Field(0.9, gt=0, lt=1, description="below lowerBound rho0 always free surface",
                               json_schema_extra={"units": "-"})
     alphaByD0: float = Field(1.0, gt=0, description="alpha / d0 in Eq. 19", json_schema_extra={"units": "-"})
-    wallTest: Literal["eq19", "tangential", "fluidNeighbours"] = Field(
+    wallTest: Literal["eq19", "tangential", "fluidNeighbours", "hysteresis"] = Field(
         "eq19", description="wall particles: both sums of Eq. 19 (eq19, the paper), the sum along the "
-                            "wall only (tangential), or free surface only with no interior fluid particle "
-                            "in the support (fluidNeighbours)")
+                            "wall only (tangential), free surface only with no interior fluid particle "
+                            "in the support (fluidNeighbours), or into the PPE by eq19 and out of it by "
+                            "fluidNeighbours (hysteresis)")
     applyTo: Literal["all", "walls"] = Field(
         "all", description="particles Eq. 19 may keep in the PPE: fluid and wall (all, the paper) or wall "
                            "particles only (walls: fluid particles keep Eq. 9 alone)")
@@ -130,4 +131,8 @@ class AsymmetryDetector(FreeSurfaceDetector):
         if s.applyTo == "walls":
             asym[state.kind == FLUID] = True   # Eq. 9 alone for the fluid
         fs = (low | (band & asym)) & (state.kind != DUMMY)
-        return wet_wall_test(state, fs) if s.wallTest == "fluidNeighbours" else fs
+        if s.wallTest == "fluidNeighbours":
+            return wet_wall_test(state, fs)
+        if s.wallTest == "hysteresis":
+            return wet_wall_hysteresis(state, fs)
+        return fs

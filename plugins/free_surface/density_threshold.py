@@ -3,7 +3,8 @@
 Applied to fluid and wall particles: a wall particle whose density dips is given
 p = 0, which is what produces the paper's false zero-pressure points at sensors.
 ``wallTest fluidNeighbours`` (not in the paper) tests wall particles by their
-fluid neighbours instead (``wet_walls.py``)."""
+fluid neighbours instead; ``wallTest hysteresis`` (not in the paper) lets them
+join the PPE by Eq. 9 and leave it by their fluid neighbours (``wet_walls.py``)."""
 from __future__ import annotations
 
 from typing import Literal
@@ -13,16 +14,17 @@ from pydantic import Field
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
 from sphfoam.particles import DUMMY
 
-from .wet_walls import wet_wall_test
+from .wet_walls import wet_wall_hysteresis, wet_wall_test
 
 
 class DensityThresholdSettings(PluginSettings):
     type: str = "densityThreshold"
     beta: float = Field(0.99, gt=0, lt=1, description="free surface where rho* < beta rho0 (Eq. 9)",
                         json_schema_extra={"units": "-"})
-    wallTest: Literal["density", "fluidNeighbours"] = Field(
-        "density", description="wall particles: Eq. 9 on their density (density, the paper) or free surface "
-                               "only with no interior fluid particle in the support (fluidNeighbours)")
+    wallTest: Literal["density", "fluidNeighbours", "hysteresis"] = Field(
+        "density", description="wall particles: Eq. 9 on their density (density, the paper), free surface "
+                               "only with no interior fluid particle in the support (fluidNeighbours), or "
+                               "into the PPE by Eq. 9 and out of it by fluidNeighbours (hysteresis)")
 
 
 class DensityThresholdDetector(FreeSurfaceDetector):
@@ -32,4 +34,8 @@ class DensityThresholdDetector(FreeSurfaceDetector):
 
     def detect(self, state):
         fs = (state.rho_star < self.settings.beta * state.rho0) & (state.kind != DUMMY)
-        return wet_wall_test(state, fs) if self.settings.wallTest == "fluidNeighbours" else fs
+        if self.settings.wallTest == "fluidNeighbours":
+            return wet_wall_test(state, fs)
+        if self.settings.wallTest == "hysteresis":
+            return wet_wall_hysteresis(state, fs)
+        return fs

@@ -1,5 +1,13 @@
-"""The ``fluidNeighbours`` wall test (not in the paper): a wall particle is free
-surface only where no interior fluid particle lies inside its kernel support.
+"""Two wall tests that are not in the paper.
+
+* ``fluidNeighbours``: a wall particle is free surface only where no interior
+  fluid particle lies inside its kernel support.
+* ``hysteresis``: a wall particle joins the PPE by the method's own test (Eq. 9
+  or Eq. 19, as in the paper) and leaves it only as ``fluidNeighbours`` would,
+  when no interior fluid particle is left in its support. Under
+  ``fluidNeighbours`` a wall particle joins the PPE as soon as one fluid
+  particle reaches it, and in the dam break's up-rush such a particle, with 3-4
+  fluid neighbours, took single-step pressures of 16.5 and 23.8 kPa at d0 = 4 mm.
 
 Eq. 9 and Eq. 19 read a wall particle's density. That density sums a fixed wall
 and dummy lattice and the fluid beside it, so a gap of a few tenths of d0
@@ -21,10 +29,10 @@ from sphfoam.particles import FLUID, WALL
 
 
 @nb.njit(cache=True, parallel=True)
-def _dry_walls(indptr, j, w, kind, fs, out, fluid, wall):
+def _dry_walls(indptr, j, w, kind, fs, out, fluid, wall, wet_before, hysteresis):
     n = indptr.shape[0] - 1
     for i in nb.prange(n):
-        if kind[i] != wall:
+        if kind[i] != wall or (hysteresis and not (fs[i] and wet_before[i])):
             continue
         dry = True
         for k in range(indptr[i], indptr[i + 1]):
@@ -36,10 +44,24 @@ def _dry_walls(indptr, j, w, kind, fs, out, fluid, wall):
 
 
 def wet_wall_test(state, fs: np.ndarray) -> np.ndarray:
-    """``fs`` with each wall particle's flag replaced: free surface where no
-    fluid particle that ``fs`` keeps in the PPE lies inside its support
-    (w_ij > 0 at r^n). Fluid and dummy flags are returned unchanged."""
+    """``fluidNeighbours``: ``fs`` with each wall particle's flag replaced: free
+    surface where no fluid particle that ``fs`` keeps in the PPE lies inside its
+    support (w_ij > 0 at r^n). Fluid and dummy flags are returned unchanged."""
     n = state.nbr
     out = fs.copy()
-    _dry_walls(n.indptr, n.j, n.w, state.kind, fs, out, FLUID, WALL)
+    _dry_walls(n.indptr, n.j, n.w, state.kind, fs, out, FLUID, WALL, fs, False)
+    return out
+
+
+def wet_wall_hysteresis(state, fs: np.ndarray) -> np.ndarray:
+    """``hysteresis``: ``fs`` (the method's test) except at wall particles that
+    were in the PPE in the previous step (``state.free_surface_before`` False)
+    and still have a fluid particle that ``fs`` keeps in the PPE inside their
+    support: those stay in the PPE. Without a previous step's flags (none
+    given) every wall particle counts as having been in the PPE."""
+    n = state.nbr
+    before = state.free_surface_before
+    wet_before = np.ones(len(fs), dtype=np.bool_) if before is None else ~np.asarray(before, dtype=np.bool_)
+    out = fs.copy()
+    _dry_walls(n.indptr, n.j, n.w, state.kind, fs, out, FLUID, WALL, wet_before, True)
     return out

@@ -98,12 +98,13 @@ def add_ensemble_commands(sub, methods, method: str, d0: float, members: int) ->
     sub.add_parser("ensembleReport")
 
 
-# the shipped cases' choices: the paper's ASA and no shifting, and the tutorials'
-# stabiliser clipNegativePressure (not in the paper)
-SHIPPED = {"wallTest": "eq19", "applyTo": "all", "particleShifting": "none", "clipNegativePressure": "yes"}
+# the shipped cases' choices: the paper's wall test (the method's detector's own:
+# ASA's eq19, Eq. 9's density) and no shifting, and the tutorials' stabiliser
+# clipNegativePressure (not in the paper)
+SHIPPED = {"wallTest": "paper", "applyTo": "all", "particleShifting": "none", "clipNegativePressure": "yes"}
 _SHORT = {"wallTest": "wall", "applyTo": "apply", "particleShifting": "shift", "clipNegativePressure": "clip"}
 _SURFACE = ("wallTest", "applyTo")                          # freeSurface options
-_ASA_ONLY = {("wallTest", "tangential"), ("applyTo", "walls")}  # values only the asa detector has
+_PAPER_WALL_TEST = {"asa": "eq19", "densityThreshold": "density"}   # what "paper" means per detector
 
 
 def variant_tag(label: str | None) -> str:
@@ -114,29 +115,50 @@ def variant_tag(label: str | None) -> str:
     return "".join(f"_{_SHORT[k]}{v}" for k, v in (item.split() for item in label.split("; ")))
 
 
+def _surface_choices(detector: str, key: str) -> list[str]:
+    """The values the detector's settings model allows for ``key`` (empty: no such setting)."""
+    from typing import get_args
+
+    from ..registry import get_registry
+
+    field = get_registry().get("freeSurface", detector).Settings.model_fields.get(key)
+    return list(get_args(field.annotation)) if field is not None else []
+
+
 def scheme_variant(method: str, options: dict | None = None) -> tuple[str | None, str, dict | None]:
     """An ensemble member's scheme ``options`` ({"applyTo": "walls", ...}, keys of
     ``SHIPPED``) that differ from the shipped case's, as (label "wallTest
     tangential; applyTo walls" or None, run-name tag, and ``run_variant``'s
     ``append``). The appended ``freeSurface`` entry names the detector of
-    ``method``'s preset. ``wallTest tangential`` and ``applyTo walls`` are
-    options of the asa detector (CISPH-HS-ASA); ``wallTest fluidNeighbours``
-    (either detector), ``particleShifting`` (a type) and
-    ``clipNegativePressure`` fit every method. An appended entry overrides the
-    case's (the last entry wins)."""
+    ``method``'s preset, and its options must be that detector's: ``wallTest``
+    ``paper`` is the detector's own (asa: eq19; densityThreshold: density),
+    ``tangential`` and ``applyTo walls`` are the asa detector's (CISPH-HS-ASA),
+    ``fluidNeighbours`` and ``hysteresis`` fit both; ``particleShifting`` (a
+    type) and ``clipNegativePressure`` fit every method. An appended entry
+    overrides the case's (the last entry wins)."""
     from ..registry import get_registry
 
     unknown = set(options or {}) - set(SHIPPED)
     if unknown:
         raise ValueError(f"unknown scheme options {sorted(unknown)}; valid: {sorted(SHIPPED)}")
-    changed = {k: v for k, v in (options or {}).items() if v != SHIPPED[k]}
+    detector = get_registry().get("method", method).choices["freeSurface"]["type"]
+    options = dict(options or {})
+    if options.get("wallTest") == _PAPER_WALL_TEST.get(detector):
+        options["wallTest"] = "paper"
+    changed = {k: v for k, v in options.items() if v != SHIPPED[k]}
     if not changed:
         return None, "", None
     surface = {k: v for k, v in changed.items() if k in _SURFACE}
-    detector = get_registry().get("method", method).choices["freeSurface"]["type"]
-    if detector != "asa" and set(surface.items()) & _ASA_ONLY:
-        raise ValueError(f"--wall-test tangential and --apply-to walls are options of the asa detector "
-                         f"(CISPH-HS-ASA), not of {method}'s {detector}")
+    for key, value in surface.items():
+        valid = _surface_choices(detector, key)
+        if value in valid:
+            continue
+        hint = (" (an option of the asa detector, CISPH-HS-ASA)"
+                if detector != "asa" and value in _surface_choices("asa", key) else "")
+        if not valid:
+            raise ValueError(f"{key} {value}: {method}'s {detector} detector has no {key} setting{hint}")
+        shown = ["paper"] * (key == "wallTest") + [v for v in valid if v != _PAPER_WALL_TEST.get(detector)]
+        raise ValueError(f"{key} {value} is not an option of {method}'s {detector} detector{hint}; valid: {shown}")
     label = "; ".join(f"{k} {v}" for k, v in changed.items())
     text = []
     if surface:
@@ -149,15 +171,17 @@ def scheme_variant(method: str, options: dict | None = None) -> tuple[str | None
 
 
 def add_variant_options(parser) -> None:
-    """``--wall-test`` (tangential: CISPH-HS-ASA only), ``--apply-to`` (CISPH-HS-ASA only), ``--shifting`` (any
+    """``--wall-test`` (eq19 and tangential: CISPH-HS-ASA only; density: the others), ``--apply-to`` (CISPH-HS-ASA only), ``--shifting`` (any
     installed ``particleShifting`` type) and ``--clip-negative`` of an
     ``ensemble`` subcommand; ``variant_options`` reads them back."""
     from ..registry import get_registry
 
-    parser.add_argument("--wall-test", choices=["eq19", "tangential", "fluidNeighbours"],
+    parser.add_argument("--wall-test", choices=["paper", "eq19", "density", "tangential", "fluidNeighbours",
+                                                "hysteresis"],
                         default=SHIPPED["wallTest"],
-                        help="the test of wall particles: eq19 (the paper's; Eq. 9 for the other methods), "
-                             "tangential (ASA only) or fluidNeighbours (any method); the last two not in the paper")
+                        help="the test of wall particles: paper (the method's own: eq19 for ASA, density "
+                             "(Eq. 9) for the others), tangential (ASA only), fluidNeighbours or hysteresis "
+                             "(any method); the last three not in the paper")
     parser.add_argument("--apply-to", choices=["all", "walls"], default=SHIPPED["applyTo"],
                         help="particles ASA's Eq. 19 applies to (walls: not in the paper)")
     parser.add_argument("--shifting", choices=get_registry().names("particleShifting"),
