@@ -258,3 +258,20 @@ def test_probe_file_vector_field(tmp_path):
     assert times.tolist() == [0.5, 1.0]
     assert values.shape == (2, 2, 3)
     assert values.tolist() == [[[1, 2, 0], [-3.5, 0.25, 0]], [[1, 2, 9], [0, 0, 0]]]
+
+
+def test_restart_fields_carry_the_free_surface_flags(tmp_path):
+    """``wallTest hysteresis`` reads the previous step's free-surface flags, so a
+    time directory keeps them even where ``writeFields`` leaves them out."""
+    from sphfoam.particles import ParticleSet
+    from sphfoam.runner import read_state, write_state
+
+    n = 7
+    rng = np.random.default_rng(3)
+    ps = ParticleSet(x=rng.random((n, 2)), u=rng.random((n, 2)), p=rng.random(n), rho=np.full(n, 1000.0),
+                     m=np.full(n, 0.1), kind=np.array([0, 0, 0, 1, 1, 2, 2]), id=np.arange(n),
+                     free_surface=np.array([1, 0, 0, 1, 0, 0, 0], bool))
+    write_state(tmp_path / "particles.vtu", ps, 0.5, 10, ["p", "U"])
+    back, t, step = read_state(tmp_path / "particles.vtu")
+    assert (t, step) == (0.5, 10)
+    assert np.array_equal(back.free_surface, ps.free_surface) and np.array_equal(back.x, ps.x)
