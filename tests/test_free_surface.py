@@ -220,3 +220,8 @@ def test_hysteresis_wall_test_keeps_a_wall_particle_that_was_wet_and_admits_one_
     st.free_surface_before = np.zeros(len(x), bool)
     for paper in _detectors():
         assert _with_wall_test(paper, wallTest="hysteresis").detect(st)[probe]
+    # ... unless the paper's test itself keeps it: hysteresis only ever keeps more wall particles
+    st.rho_star[probe] = RHO0
+    for paper in _detectors():
+        assert not paper.detect(st)[probe]
+        assert not _with_wall_test(paper, wallTest="hysteresis").detect(st)[probe]

@@ -320,3 +320,22 @@ def test_write_times_are_hit_without_a_sliver_step(copy_case):
     dt = np.diff(t)
     assert dt.max() == pytest.approx(1e-3)
     assert dt.min() >= 0.5 * dt.max() * (1 - 1e-9), dt
+
+
+def test_a_step_hands_the_detector_the_previous_steps_free_surface_flags(copy_case):
+    """``wallTest hysteresis`` needs the flags of the step before: ``advance``
+    passes ``ps.free_surface`` (the last step's result) as
+    ``StepState.free_surface_before``."""
+    from sphfoam.config.case import load_case
+    from sphfoam.projection import advance
+    from sphfoam.runner import initial_state, scheme_from_case
+
+    case = load_case(copy_case("hydrostatic"))
+    scheme = scheme_from_case(case)
+    ps, t, _ = initial_state(case, Log(quiet=True))
+    first = advance(ps, t, scheme, dt_cap=1e-3)
+    assert not first.state.free_surface_before.any()          # no step before: none flagged
+    flags = ps.free_surface.copy()
+    assert flags.any()                                         # the surface row was flagged
+    second = advance(ps, t + first.dt, scheme, dt_cap=1e-3)
+    assert np.array_equal(second.state.free_surface_before, flags)

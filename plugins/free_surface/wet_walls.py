@@ -61,6 +61,8 @@ def wet_wall_hysteresis(state, fs: np.ndarray) -> np.ndarray:
     given) every wall particle counts as having been in the PPE."""
     n = state.nbr
     before = state.free_surface_before
+    if before is not None and len(before) != len(fs):
+        raise ValueError(f"free_surface_before has {len(before)} flags for {len(fs)} particles")
     wet_before = np.ones(len(fs), dtype=np.bool_) if before is None else ~np.asarray(before, dtype=np.bool_)
     out = fs.copy()
     _dry_walls(n.indptr, n.j, n.w, state.kind, fs, out, FLUID, WALL, wet_before, True)
