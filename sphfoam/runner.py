@@ -81,8 +81,12 @@ def write_state(path: Path, ps: ParticleSet, t: float, step: int, fields: list[s
     write_vtu(path, ps.x, data, {"TimeValue": float(t), "step": np.int64(step)})
 
 
-def read_state(path: Path) -> tuple[ParticleSet, float, int]:
+def read_state(path: Path, missing: list | None = None) -> tuple[ParticleSet, float, int]:
+    """The particles of a time directory's file; ``missing`` (if given) gets the
+    names of the optional fields the file lacks (rho, freeSurface)."""
     pts, pd, fd = read_vtu(path)
+    if missing is not None:
+        missing.extend(k for k in ("rho", "freeSurface") if k not in pd)
     n = len(pts)
     rho = pd["rho"] if "rho" in pd else np.zeros(n)
     ps = ParticleSet(x=np.ascontiguousarray(pts[:, :2]), u=np.ascontiguousarray(pd["U"][:, :2]),
@@ -192,8 +196,12 @@ def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
         dirs = list_time_dirs(case.path)
         if dirs:
             t_dir, d = dirs[-1]
-            ps, t, step = read_state(d / STATE_FILE)
+            missing = []
+            ps, t, step = read_state(d / STATE_FILE, missing)
             log(f"Restarting from time directory {d.name} (t = {t:.9g} s, step {step})")
+            if "freeSurface" in missing:
+                log(f"  {d.name}/{STATE_FILE} has no freeSurface field: every particle starts as not free "
+                    f"surface (wallTest hysteresis reads the previous step's flags)")
             return ps, t, step
         log("startFrom latestTime: no time directory yet, starting from the geometry")
     ps = build_particles(case.particle_dict, case.setup.rho0, case.kernel)

@@ -275,3 +275,34 @@ def test_restart_fields_carry_the_free_surface_flags(tmp_path):
     back, t, step = read_state(tmp_path / "particles.vtu")
     assert (t, step) == (0.5, 10)
     assert np.array_equal(back.free_surface, ps.free_surface) and np.array_equal(back.x, ps.x)
+
+
+def test_a_restart_without_free_surface_flags_says_so(tmp_path):
+    """A time directory written before ``freeSurface`` became a restart field
+    restarts with every particle not free surface, and the log says so."""
+    import io
+
+    from sphfoam.config.case import load_case
+    from sphfoam.runner import Log, initial_state, read_state, write_state
+
+    from conftest import copy_tutorial
+
+    case = copy_tutorial("hydrostatic", tmp_path / "hydrostatic")
+    ctl = case / "system/controlDict"
+    ctl.write_text(ctl.read_text().replace("startFrom       startTime;", "startFrom       latestTime;"))
+    c = load_case(case)
+    ps, _, _ = initial_state(c, Log(quiet=True))
+    ps.free_surface[:3] = True
+    (case / "0.1").mkdir()
+    write_state(case / "0.1/particles.vtu", ps, 0.1, 5, ["p", "U"])
+    x, pd, _ = read_vtu(case / "0.1/particles.vtu")
+    del pd["freeSurface"]                                 # as written before this change
+    (case / "0.2").mkdir()
+    pts_only = case / "0.2/particles.vtu"
+    write_vtu(pts_only, x[:, :2], pd, {"TimeValue": 0.2, "step": np.int64(9)})
+    missing = []
+    back, t, _ = read_state(pts_only, missing)
+    assert missing == ["rho", "freeSurface"] and t == 0.2 and not back.free_surface.any()
+    out = io.StringIO()
+    initial_state(c, Log(stream=out))
+    assert "0.2/particles.vtu has no freeSurface field" in out.getvalue()
