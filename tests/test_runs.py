@@ -190,7 +190,12 @@ def _first_step_pressure(case):
     return ps.p, c
 
 
-def test_third_party_source_term_from_case_libs(copy_case):
+def test_third_party_source_term_from_case_libs(copy_case, monkeypatch):
+    # a case's libs stay registered in the process's plugin system, as OpenFOAM's
+    # do; the test gets a system of its own, so later tests see the installed set
+    import sphfoam.registry
+
+    monkeypatch.setattr(sphfoam.registry, "_SYSTEM", None)
     base = copy_case("hydrostatic")
     p_base, _ = _first_step_pressure(base)
     case = copy_case("hydrostatic", dest="plug", edits={

@@ -49,7 +49,7 @@ from pydantic import Field
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
 from sphfoam.particles import DUMMY, FLUID, WALL
 
-from .wet_walls import wet_wall_hysteresis, wet_wall_test
+from .wet_walls import apply_wall_test
 
 
 @nb.njit(cache=True, parallel=True)
@@ -131,8 +131,4 @@ class AsymmetryDetector(FreeSurfaceDetector):
         if s.applyTo == "walls":
             asym[state.kind == FLUID] = True   # Eq. 9 alone for the fluid
         fs = (low | (band & asym)) & (state.kind != DUMMY)
-        if s.wallTest == "fluidNeighbours":
-            return wet_wall_test(state, fs)
-        if s.wallTest == "hysteresis":
-            return wet_wall_hysteresis(state, fs)
-        return fs
+        return apply_wall_test(state, fs, s.wallTest)

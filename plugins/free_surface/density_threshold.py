@@ -14,7 +14,7 @@ from pydantic import Field
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
 from sphfoam.particles import DUMMY
 
-from .wet_walls import wet_wall_hysteresis, wet_wall_test
+from .wet_walls import apply_wall_test
 
 
 class DensityThresholdSettings(PluginSettings):
@@ -34,8 +34,4 @@ class DensityThresholdDetector(FreeSurfaceDetector):
 
     def detect(self, state):
         fs = (state.rho_star < self.settings.beta * state.rho0) & (state.kind != DUMMY)
-        if self.settings.wallTest == "fluidNeighbours":
-            return wet_wall_test(state, fs)
-        if self.settings.wallTest == "hysteresis":
-            return wet_wall_hysteresis(state, fs)
-        return fs
+        return apply_wall_test(state, fs, self.settings.wallTest)

@@ -67,3 +67,13 @@ def wet_wall_hysteresis(state, fs: np.ndarray) -> np.ndarray:
     out = fs.copy()
     _dry_walls(n.indptr, n.j, n.w, state.kind, fs, out, FLUID, WALL, wet_before, True)
     return out
+
+
+def apply_wall_test(state, fs: np.ndarray, name: str) -> np.ndarray:
+    """A detector's ``wallTest`` on its flags ``fs``: ``fluidNeighbours`` or
+    ``hysteresis``; any other name (the detector's own test) leaves ``fs``."""
+    if name == "fluidNeighbours":
+        return wet_wall_test(state, fs)
+    if name == "hysteresis":
+        return wet_wall_hysteresis(state, fs)
+    return fs
