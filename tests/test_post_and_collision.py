@@ -74,10 +74,11 @@ def test_scheme_variant_names_the_options_and_refuses_asa_options_for_other_meth
     assert scheme_variant("CISPH-HS", {"wallTest": "density"}) == (None, "", None)
     assert scheme_variant("CISPH-HS", {"wallTest": "paper"}) == (None, "", None)
     with pytest.raises(ValueError, match=r"wallTest eq19 is not an option of CISPH-HS's densityThreshold.*"
-                                         r"'paper', 'fluidNeighbours', 'hysteresis'"):
+                                         r"valid: paper \(density\), fluidNeighbours, hysteresis$"):
         scheme_variant("CISPH-HS", {"wallTest": "eq19"})
-    with pytest.raises(ValueError, match=r"wallTest density is not an option of CISPH-HS-ASA's asa detector; "
-                                         r"valid: \['paper', 'tangential'"):
+    with pytest.raises(ValueError, match=r"wallTest density is not an option of CISPH-HS-ASA's asa detector "
+                                         r"\(an option of the densityThreshold detector, the other methods\); "
+                                         r"valid: paper \(eq19\), tangential, fluidNeighbours, hysteresis$"):
         scheme_variant("CISPH-HS-ASA", {"wallTest": "density"})
     label, tag, _ = scheme_variant("ISPH-HS", {"wallTest": "hysteresis"})
     assert label == "wallTest hysteresis" and tag == "_wallhysteresis"

@@ -153,12 +153,16 @@ def scheme_variant(method: str, options: dict | None = None) -> tuple[str | None
         valid = _surface_choices(detector, key)
         if value in valid:
             continue
-        hint = (" (an option of the asa detector, CISPH-HS-ASA)"
-                if detector != "asa" and value in _surface_choices("asa", key) else "")
+        other = "densityThreshold" if detector == "asa" else "asa"
+        hint = (f" (an option of the {other} detector, "
+                f"{'CISPH-HS-ASA' if other == 'asa' else 'the other methods'})"
+                if value in _surface_choices(other, key) else "")
         if not valid:
             raise ValueError(f"{key} {value}: {method}'s {detector} detector has no {key} setting{hint}")
-        shown = ["paper"] * (key == "wallTest") + [v for v in valid if v != _PAPER_WALL_TEST.get(detector)]
-        raise ValueError(f"{key} {value} is not an option of {method}'s {detector} detector{hint}; valid: {shown}")
+        own = _PAPER_WALL_TEST.get(detector) if key == "wallTest" else None
+        shown = [f"paper ({own})"] * (own is not None) + [v for v in valid if v != own]
+        raise ValueError(f"{key} {value} is not an option of {method}'s {detector} detector{hint}; "
+                         f"valid: {', '.join(shown)}")
     label = "; ".join(f"{k} {v}" for k, v in changed.items())
     text = []
     if surface:
