@@ -292,16 +292,15 @@ def test_a_restart_without_free_surface_flags_says_so(tmp_path):
     ctl.write_text(ctl.read_text().replace("startFrom       startTime;", "startFrom       latestTime;"))
     c = load_case(case)
     ps, _, _ = initial_state(c, Log(quiet=True))
-    ps.free_surface[:3] = True
     (case / "0.1").mkdir()
     write_state(case / "0.1/particles.vtu", ps, 0.1, 5, ["p", "U"])
     x, pd, _ = read_vtu(case / "0.1/particles.vtu")
     del pd["freeSurface"]                                 # as written before this change
     (case / "0.2").mkdir()
-    pts_only = case / "0.2/particles.vtu"
-    write_vtu(pts_only, x[:, :2], pd, {"TimeValue": 0.2, "step": np.int64(9)})
+    old_style = case / "0.2/particles.vtu"
+    write_vtu(old_style, x[:, :2], pd, {"TimeValue": 0.2, "step": np.int64(9)})
     missing = []
-    back, t, _ = read_state(pts_only, missing)
+    back, t, _ = read_state(old_style, missing)
     assert missing == ["rho", "freeSurface"] and t == 0.2 and not back.free_surface.any()
     out = io.StringIO()
     initial_state(c, Log(stream=out))
