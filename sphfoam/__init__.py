@@ -10,8 +10,9 @@ __version__ = "0.1.0"
 # under omp and 29.6-30.5 ms under workqueue (cause not profiled). (An earlier note here measured omp 10-30x
 # slower; that was OpenBLAS's spinning worker threads competing with omp's.)
 # OpenBLAS worker threads compete with numba's on 2 cores; the solvers here gain
-# nothing from them. Effective only when sphfoam is imported before numpy (as the
-# `sphfoam` command does).
+# nothing from them. This default takes effect when sphfoam is imported before numpy
+# (as the `sphfoam` command does); `runner.run_case` also limits the loaded BLAS
+# libraries at run time (threadpoolctl), for API users who import numpy first.
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 if "NUMBA_THREADING_LAYER" not in _os.environ:
     import numba as _numba

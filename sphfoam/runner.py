@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .config.case import Case
 from .errors import RunFailure
@@ -219,9 +220,26 @@ def next_write_time(case: Case, t: float) -> float:
     return min(k * ctl.writeInterval, nxt)
 
 
+def blas_threads() -> int:
+    """OpenBLAS threads for a run: ``OPENBLAS_NUM_THREADS`` if set, else 1."""
+    try:
+        return max(1, int(os.environ.get("OPENBLAS_NUM_THREADS", "1")))
+    except ValueError:
+        return 1
+
+
 def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -> Run:
-    """Run ``case`` to its end time. Raises RunFailure on a blow-up."""
-    log = log or Log()
+    """Run ``case`` to its end time. Raises RunFailure on a blow-up.
+
+    BLAS runs on ``blas_threads()`` threads (one by default) whatever numpy was
+    loaded with: with two, numpy's dot products sum in another order, and a run
+    from the API left the ``sphfoam run`` trajectory (a flume's P3 11.14
+    against 10.03). threadpoolctl sets it on the loaded libraries at run time."""
+    with threadpool_limits(limits=blas_threads(), user_api="blas"):
+        return _run(case, log or Log(), progress)
+
+
+def _run(case: Case, log: Log, progress: bool | None) -> Run:
     ctl = case.control
     scheme = scheme_from_case(case)
     ps, t, step = initial_state(case, log)

@@ -344,3 +344,28 @@ def test_a_step_hands_the_detector_the_previous_steps_free_surface_flags(copy_ca
     assert flags.any()                                         # the surface row was flagged
     second = advance(ps, t + first.dt, scheme, dt_cap=1e-3)
     assert np.array_equal(second.state.free_surface_before, flags)
+
+
+BLAS_PROBE = """
+import os
+os.environ.pop("OPENBLAS_NUM_THREADS", None)
+import numpy  # before sphfoam: OpenBLAS takes the machine's thread count
+from threadpoolctl import threadpool_info
+import sphfoam.runner as runner
+
+def blas():
+    return max(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+
+before = blas()
+runner._run = lambda case, log, progress: blas()   # the time loop, replaced by a look at BLAS
+print(before, runner.run_case(None))
+"""
+
+
+def test_a_run_uses_one_blas_thread_when_numpy_was_imported_first():
+    import subprocess
+    out = subprocess.run([sys.executable, "-c", BLAS_PROBE], capture_output=True, text=True, check=True)
+    before, inside = map(int, out.stdout.split())
+    if before == 1:
+        pytest.skip("OpenBLAS starts with one thread on this machine: nothing to limit")
+    assert inside == 1
