@@ -9,7 +9,7 @@ time-step bound, so the same pair list also serves the predicted positions r*
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
@@ -33,6 +33,8 @@ class Neighbours:
     gx: np.ndarray = None
     gy: np.ndarray = None
     w0: float = 0.0  # W(0), the self contribution to density sums
+    cache: dict = field(default_factory=dict, repr=False)  # per-step results shared by readers
+
 
     @property
     def n_pairs(self) -> int:
@@ -45,6 +47,14 @@ class Neighbours:
     def count_within_support(self, mask: np.ndarray) -> np.ndarray:
         """Per particle: how many neighbours j with ``mask[j]`` lie inside the kernel support."""
         return _count_inside(self.indptr, self.j, self.w, np.ascontiguousarray(mask, dtype=np.bool_))
+
+    def fluid_neighbour_count(self, kind: np.ndarray, fluid_kind: int) -> np.ndarray:
+        """``count_within_support(kind == fluid_kind)``, computed once per pair list
+        (every function object that asks in a step shares it)."""
+        c = self.cache.get("fluidNeighbours")
+        if c is None:
+            c = self.cache["fluidNeighbours"] = self.count_within_support(kind == fluid_kind)
+        return c
 
 
 @nb.njit(cache=True)

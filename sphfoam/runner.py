@@ -143,12 +143,34 @@ def _domain(case: Case, ps: ParticleSet) -> tuple[float, float, float, float]:
     return (lo[0] - 2 * d0, lo[1] - 2 * d0, hi[0] + 2 * d0, hi[1] + max(size[1], 10 * d0))
 
 
+@numba.njit(cache=True)
+def _health_counts(x, u, p, rho, kind, fluid_kind, rho_max, x0, y0, x1, y1):
+    """One pass over the particles: how many are non-finite, fluid above
+    ``rho_max``, fluid outside the domain (the checks of ``_check``)."""
+    bad = dense = out = 0
+    for i in range(x.shape[0]):
+        if not (np.isfinite(x[i, 0]) and np.isfinite(x[i, 1]) and np.isfinite(u[i, 0])
+                and np.isfinite(u[i, 1]) and np.isfinite(p[i])):
+            bad += 1
+        if kind[i] == fluid_kind:
+            if rho[i] > rho_max:
+                dense += 1
+            if x[i, 0] < x0 or x[i, 0] > x1 or x[i, 1] < y0 or x[i, 1] > y1:
+                out += 1
+    return bad, dense, out
+
+
 def _check(case: Case, ps: ParticleSet, rep: StepReport, domain) -> tuple[str, np.ndarray] | None:
+    g = case.solution.guards
+    x0, y0, x1, y1 = domain
+    counts = _health_counts(ps.x, ps.u, ps.p, ps.rho, ps.kind, FLUID, g.maxDensityRatio * case.setup.rho0,
+                            x0, y0, x1, y1)
+    if counts == (0, 0, 0) and np.isfinite(rep.solve.residual) and rep.solve.residual <= g.abortResidual:
+        return None
     fluid = ps.kind == FLUID
     bad = ~np.isfinite(ps.x).all(axis=1) | ~np.isfinite(ps.u).all(axis=1) | ~np.isfinite(ps.p)
     if bad.any():
         return f"{int(bad.sum())} particles have NaN/inf position, velocity or pressure", bad
-    g = case.solution.guards
     if not np.isfinite(rep.solve.residual) or rep.solve.residual > g.abortResidual:
         return (f"PPE not solved: true residual {rep.solve.residual:.3g} > abortResidual "
                 f"{g.abortResidual:g} after {rep.solve.iterations} iterations ({rep.solve.solver})"), \
@@ -157,7 +179,6 @@ def _check(case: Case, ps: ParticleSet, rep: StepReport, domain) -> tuple[str, n
     if dens.any():
         return (f"{int(dens.sum())} fluid particles with density above {g.maxDensityRatio:g} rho0 "
                 f"(max {ps.rho[dens].max():.6g} kg/m^3)"), dens
-    x0, y0, x1, y1 = domain
     out = fluid & ((ps.x[:, 0] < x0) | (ps.x[:, 0] > x1) | (ps.x[:, 1] < y0) | (ps.x[:, 1] > y1))
     if out.any():
         return f"{int(out.sum())} fluid particles left the domain ({x0:.4g} {y0:.4g}) - ({x1:.4g} {y1:.4g})", out

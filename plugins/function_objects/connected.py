@@ -12,4 +12,4 @@ def connected_fluid(run, min_neighbours: int) -> np.ndarray:
     fluid = run.ps.kind == FLUID
     if not min_neighbours or run.report is None:
         return fluid
-    return fluid & (run.report.state.nbr.count_within_support(fluid) >= min_neighbours)
+    return fluid & (run.report.state.nbr.fluid_neighbour_count(run.ps.kind, FLUID) >= min_neighbours)
