@@ -75,8 +75,9 @@ def cpu_seconds() -> tuple[float, float]:
         return float("nan"), own
 
 
-def bench_size(label: str, solver: str, steps: int) -> dict:
+def bench_size(label: str, solver: str, steps: int, keep_memory: bool = True) -> dict:
     from sphfoam.config.case import load_case
+    from sphfoam.memory import keep_freed_memory
     from sphfoam.geometry import build_particles
     from sphfoam.particles import FLUID
     from sphfoam.projection import advance
@@ -87,6 +88,8 @@ def bench_size(label: str, solver: str, steps: int) -> dict:
         case = load_case(d)
         scheme = scheme_from_case(case)
         ps = build_particles(case.particle_dict, case.setup.rho0, case.kernel)
+    if keep_memory:   # as run_case does
+        keep_freed_memory()
     t = 0.0
     rows, first = [], None
     for k in range(WARMUP + steps):
@@ -154,6 +157,8 @@ def main(argv=None) -> int:
                          "the package's own cache is left alone")
     ap.add_argument("--blas-threads", type=int, metavar="N",
                     help="set OPENBLAS_NUM_THREADS/MKL_NUM_THREADS=N (default: BLAS's own choice)")
+    ap.add_argument("--malloc-default", action="store_true",
+                    help="leave glibc's malloc thresholds alone (runs keep freed memory: sphfoam/memory.py)")
     a = ap.parse_args(argv)
     if a.cold:  # must be set before numba is imported
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_numba_cache_")
@@ -171,7 +176,7 @@ def main(argv=None) -> int:
           + (" (cold: fresh NUMBA_CACHE_DIR)" if a.cold else ""))
     results = []
     for label in sizes:
-        r = bench_size(label, a.solver, a.steps)
+        r = bench_size(label, a.solver, a.steps, keep_memory=not a.malloc_default)
         results.append(r)
         if len(results) == 1:
             print(f"first step (incl. compile{' or cache load' if nbi else ''}): {r['first']:.2f} s "

@@ -32,6 +32,7 @@ from .config.case import Case
 from .errors import RunFailure
 from .geometry import build_particles
 from .io.pvd import write_pvd
+from .memory import keep_freed_memory
 from .io.vtu import read_vtu, write_vtu
 from .particles import DUMMY, FLUID, WALL, ParticleSet
 from .projection import Scheme, StepReport, advance
@@ -255,7 +256,9 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     BLAS runs on ``blas_threads()`` threads (one by default) whatever numpy was
     loaded with: with two, numpy's dot products sum in another order, and a run
     from the API left the ``sphfoam run`` trajectory (a flume's P3 11.14
-    against 10.03). threadpoolctl sets it on the loaded libraries at run time."""
+    against 10.03). threadpoolctl sets it on the loaded libraries at run time.
+    Freed memory stays in the process (``memory.keep_freed_memory``)."""
+    keep_freed_memory()
     with threadpool_limits(limits=blas_threads(), user_api="blas"):
         return _run(case, log or Log(), progress)
 
