@@ -90,66 +90,59 @@ def _cell_sort(x, cell, x0, y0, nx, ny):
 
 
 @nb.njit(cache=True, parallel=True)
-def _count(x, xs, cid, order, start, nx, ny, cut2):
-    n = x.shape[0]
+def _count(cx_, cy_, xs0, xs1, start, nx, ny, xq0, xq1, cut2):
+    """Pairs per particle. The cells cx-1..cx+1 of a row are contiguous in cell
+    order, so each of the three rows is one candidate range; the test has no
+    branch (the self pair, d = 0, is counted and taken off)."""
+    n = xq0.shape[0]
     counts = np.zeros(n, dtype=np.int64)
     for i in nb.prange(n):
-        cx = cid[i] % nx
-        cy = cid[i] // nx
-        xi = x[i, 0]
-        yi = x[i, 1]
+        cx = cx_[i]
+        cy = cy_[i]
+        xi = xq0[i]
+        yi = xq1[i]
         c = 0
-        for ddy in range(-1, 2):
-            yy = cy + ddy
-            if yy < 0 or yy >= ny:
-                continue
-            for ddx in range(-1, 2):
-                xx = cx + ddx
-                if xx < 0 or xx >= nx:
-                    continue
-                cc = xx + nx * yy
-                for k in range(start[cc], start[cc + 1]):
-                    ex = xi - xs[k, 0]
-                    ey = yi - xs[k, 1]
-                    if ex * ex + ey * ey < cut2 and order[k] != i:
-                        c += 1
-        counts[i] = c
+        for yy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            for k in range(start[max(cx - 1, 0) + nx * yy], start[min(cx + 2, nx) + nx * yy]):
+                ex = xi - xs0[k]
+                ey = yi - xs1[k]
+                c += ex * ex + ey * ey < cut2
+        counts[i] = c - 1
     return counts
 
 
 @nb.njit(cache=True, parallel=True)
-def _fill(x, xs, cid, order, start, nx, ny, cut2, indptr, jout, dxo, dyo, ro):
-    n = x.shape[0]
+def _fill(cx_, cy_, xs0, xs1, order, inv, start, nx, ny, xq0, xq1, cut2, indptr, jout, dxo, dyo, d2o):
+    """The pairs, in the order ``_count`` visits them. Every candidate is written
+    and the write position advances only for a pair (no branch); once a row is
+    full, the writes go to the spare last slot, never into the next row."""
+    n = xq0.shape[0]
+    spare = jout.shape[0] - 1
     for i in nb.prange(n):
-        cx = cid[i] % nx
-        cy = cid[i] // nx
+        cx = cx_[i]
+        cy = cy_[i]
+        xi = xq0[i]
+        yi = xq1[i]
+        me = inv[i]
         p = indptr[i]
-        xi = x[i, 0]
-        yi = x[i, 1]
-        for ddy in range(-1, 2):
-            yy = cy + ddy
-            if yy < 0 or yy >= ny:
-                continue
-            for ddx in range(-1, 2):
-                xx = cx + ddx
-                if xx < 0 or xx >= nx:
-                    continue
-                cc = xx + nx * yy
-                for k in range(start[cc], start[cc + 1]):
-                    ex = xi - xs[k, 0]
-                    ey = yi - xs[k, 1]
-                    d2 = ex * ex + ey * ey
-                    jj = order[k]
-                    if d2 < cut2 and jj != i:
-                        jout[p] = jj
-                        dxo[p] = ex
-                        dyo[p] = ey
-                        ro[p] = np.sqrt(d2)
-                        p += 1
+        end = indptr[i + 1]
+        for yy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            for k in range(start[max(cx - 1, 0) + nx * yy], start[min(cx + 2, nx) + nx * yy]):
+                ex = xi - xs0[k]
+                ey = yi - xs1[k]
+                d2 = ex * ex + ey * ey
+                q = p if p < end else spare
+                jout[q] = order[k]
+                dxo[q] = ex
+                dyo[q] = ey
+                d2o[q] = d2
+                p += (d2 < cut2) & (k != me)
 
 
 def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
-    """All pairs (i, j != i) with |x_i - x_j| < cutoff, as CSR (cell-linked list)."""
+    """All pairs (i, j != i) with |x_i - x_j| < cutoff, as CSR (cell-linked list).
+    A row lists its neighbours cell row by cell row (bottom to top), left to
+    right, and within a cell in particle order."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     lo = x.min(axis=0) - 1e-9
     hi = x.max(axis=0) + 1e-9
@@ -161,17 +154,23 @@ def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
         )
     cid, order, start = _cell_sort(x, float(cutoff), lo[0], lo[1], nx, ny)
     cut2 = float(cutoff) ** 2
-    xs = np.ascontiguousarray(x[order])  # candidates in cell order: contiguous reads
-    counts = _count(x, xs, cid, order, start, nx, ny, cut2)
+    xs0 = np.ascontiguousarray(x[order, 0])  # candidates in cell order: contiguous reads
+    xs1 = np.ascontiguousarray(x[order, 1])
+    xq0 = np.ascontiguousarray(x[:, 0])
+    xq1 = np.ascontiguousarray(x[:, 1])
+    inv = np.empty(len(x), dtype=np.int64)  # each particle's place in cell order
+    inv[order] = np.arange(len(x))
+    cx, cy = cid % nx, cid // nx
+    counts = _count(cx, cy, xs0, xs1, start, nx, ny, xq0, xq1, cut2)
     indptr = np.zeros(len(x) + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
     npairs = int(indptr[-1])
-    j = np.empty(npairs, dtype=np.int64)
-    dx = np.empty(npairs)
-    dy = np.empty(npairs)
-    r = np.empty(npairs)
-    _fill(x, xs, cid, order, start, nx, ny, cut2, indptr, j, dx, dy, r)
-    return Neighbours(indptr=indptr, j=j, dx=dx, dy=dy, r=r)
+    j = np.empty(npairs + 1, dtype=np.int64)   # + the spare slot of _fill
+    dx = np.empty(npairs + 1)
+    dy = np.empty(npairs + 1)
+    d2 = np.empty(npairs + 1)
+    _fill(cx, cy, xs0, xs1, order, inv, start, nx, ny, xq0, xq1, cut2, indptr, j, dx, dy, d2)
+    return Neighbours(indptr=indptr, j=j[:npairs], dx=dx[:npairs], dy=dy[:npairs], r=np.sqrt(d2[:npairs]))
 
 
 @nb.njit(cache=True, parallel=True)

@@ -1,0 +1,26 @@
+"""The cell-linked neighbour search against brute force: the same pairs, the
+same pair geometry, and each row in its documented order."""
+import numpy as np
+import pytest
+
+from sphfoam.neighbours import find_neighbours
+
+
+@pytest.mark.parametrize("n,extent,seed", [(1, 1.0, 0), (2, 0.01, 1), (700, 0.1, 2), (2000, (1.0, 0.03), 3)])
+def test_pairs_match_brute_force_in_cell_order(n, extent, seed):
+    x = np.random.default_rng(seed).random((n, 2)) * np.asarray(extent)
+    x[n // 2:n // 2 + 2] = x[0]          # coincident particles are neighbours too
+    cut = 0.0123
+    nbr = find_neighbours(x, cut)
+    lo = x.min(axis=0) - 1e-9
+    cell = np.floor((x - lo) / cut).astype(int)
+    for i in range(n):
+        d = x[i] - x
+        r = np.sqrt((d ** 2).sum(axis=1))
+        want = [j for j in range(n) if j != i and r[j] < cut]
+        row = slice(nbr.indptr[i], nbr.indptr[i + 1])
+        got = nbr.j[row]
+        key = [(cell[j, 1], cell[j, 0], j) for j in got]   # cell row, cell column, particle
+        assert sorted(got) == want and key == sorted(key)
+        assert np.array_equal(nbr.dx[row], d[got, 0]) and np.array_equal(nbr.dy[row], d[got, 1])
+        assert np.allclose(nbr.r[row], r[got], rtol=1e-15, atol=0)
