@@ -291,3 +291,8 @@ def test_flip_through_incident_trial_moves_the_wall_but_not_the_gauges(tmp_path)
         w.write(t, np.zeros(len(locs)))
     w.close()
     assert study.wave_near_wall(dst) is None
+    # incident_report finds each incident run's twin by its folder name
+    for args in (("CISPH-HS", 0.005, 1.85, 0.09, 2, 5.0), ("ISPH", 0.01, 2.1, 0.075, 1, 10.0)):
+        name = study.incident_name(*args, far_wall=3.25)
+        assert name.endswith("_farwall3.25")
+        assert study.incident_twin(name) == study.trial_name(*args[:5], slope=args[5])

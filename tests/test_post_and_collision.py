@@ -130,3 +130,15 @@ def test_a_variants_appended_entries_override_the_shipped_case(copy_case, tutori
     varied = load_case(case)
     assert varied.schemes.clipNegativePressure is False and varied.shifting.type_name == "fickian"
     assert varied.free_surface.type_name == detector and varied.free_surface.settings.wallTest == "fluidNeighbours"
+
+
+def test_a_regenerated_table_keeps_the_rows_of_runs_not_on_disk(tmp_path):
+    from sphfoam.post.tables import merge_rows
+
+    f = tmp_path / "t.md"
+    f.write_text("# t\n\n| run | v |\n|---|---|\n| `a` | 1 |\n| `b` | 2 |\n")
+    rows, kept = merge_rows(f, ["| `b` | 20 |", "| `c` | 3 |"])
+    assert rows == ["| `a` | 1 |", "| `b` | 20 |", "| `c` | 3 |"] and kept == ["a"]
+    assert merge_rows(tmp_path / "none.md", ["| `c` | 3 |"]) == (["| `c` | 3 |"], [])
+    with pytest.raises(ValueError):
+        merge_rows(f, ["| c | 3 |"])

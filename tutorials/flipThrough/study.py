@@ -31,6 +31,7 @@ import numpy as np
 
 from sphfoam.io.probefile import read_probe_file
 from sphfoam.post.signals import false_zeros, submerged_samples
+from sphfoam.post.tables import merge_rows
 from sphfoam.post.variants import (add_ensemble_commands, add_variant_options, check_variant_options,
                                    completed_members, scheme_variant, variant_options, run_members, run_variant, set_entry)
 
@@ -167,11 +168,22 @@ def run_trial(wall: float, shelf: float, method: str, d0: float, ramp: float = 1
     return dst
 
 
+def incident_name(method: str, d0: float, wall: float, shelf: float, ramp: float, slope: float,
+                  far_wall: float) -> str:
+    """An incident run's folder name: its twin trial's name + ``_farwall<x>``."""
+    return trial_name(method, d0, wall, shelf, ramp, slope=slope) + f"_farwall{far_wall:g}"
+
+
+def incident_twin(name: str) -> str:
+    """The folder name of the calibration trial an incident run (``incident_name``) moves the wall of."""
+    return re.sub(r"_farwall[^_]*$", "", name)
+
+
 def run_incident(wall: float, shelf: float, method: str, d0: float, ramp: float, end: float | None,
                  slope: float, far_wall: float) -> Path:
     """The calibration trial's flume with its wall moved to ``far_wall`` (gauges
     kept): the incident wave at the design wall, in runs_incident/<name>_farwall<x>/."""
-    name = trial_name(method, d0, wall, shelf, ramp, slope=slope) + f"_farwall{far_wall:g}"   # its twin's + _farwall
+    name = incident_name(method, d0, wall, shelf, ramp, slope, far_wall)
     dst = trial_case(wall, shelf, d0, HERE / "runs_incident" / name, ramp, end, slope=slope, far_wall=far_wall)
     run_variant(dst, dst, {"system/sphSchemes": {"method": method}}, restart=True,
                 label={"method": method, "d0": d0, "wall": wall, "shelf": shelf, "ramp": ramp, "slope": slope,
@@ -229,6 +241,17 @@ def wave_near_wall(run: Path) -> dict | None:
     return {"t_c": tc, "H_F": h_f, "trough": trough, "level": level, "h_d": trough + level}
 
 
+def write_merged(path: Path, head: list[str], rows: list[str]) -> None:
+    """Write ``head`` and ``rows`` to ``path``, keeping the file's rows of runs
+    that are not on disk (``sphfoam.post.tables.merge_rows``), and print it."""
+    merged, kept = merge_rows(path, rows)
+    path.parent.mkdir(exist_ok=True)
+    path.write_text("\n".join(head + merged) + "\n")
+    print("\n".join(head + merged))
+    if kept:
+        print(f"\n{path.name}: {len(kept)} rows kept from the file (their runs are not on disk): {', '.join(kept)}")
+
+
 def incident_report() -> None:
     """results/incident.md: each ``incident`` run beside its twin with the wall
     (the ``calibrate`` run of the same flume in runs_calibration/, if there),
@@ -245,11 +268,12 @@ def incident_report() -> None:
              "water level; level: the mean surface 1-30 cm before the wall over the period before; h_d: the "
              "trough below that level (`results/peaks.md` and `calibration.md` give the trough below the initial "
              "level as h_d). The paper's wave: H_F 0.069 m, h_d 0.016 m.\n",
-             "| flume (wall x, shelf, slope, ramp) | d0 [m] | method | wall | t_c [s] | H_F [m] | trough [m] "
+             "| run | flume (wall x, shelf, slope, ramp) | d0 [m] | method | wall | t_c [s] | H_F [m] | trough [m] "
              "| level [mm] | h_d [m] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for run in sorted((HERE / "runs_incident").glob("*_farwall*")):
-        twin = HERE / "runs_calibration" / re.sub(r"_farwall[^_]*$", "", run.name)
+        twin = HERE / "runs_calibration" / incident_twin(run.name)
         for r, where in ((twin, "yes"), (run, f"no (wall at {wall_x(run):g} m)")):
             if not (r / "postProcessing/gauges/0/eta").is_file():
                 continue
@@ -257,13 +281,11 @@ def incident_report() -> None:
             w = wave_near_wall(r)
             if w is None:
                 continue
-            lines.append(f"| {design_wall_x(r):g} m, {f['shelf']:g} m, 1:{f['slope']:g}, "
+            rows.append(f"| `{r.name}` | {design_wall_x(r):g} m, {f['shelf']:g} m, 1:{f['slope']:g}, "
                          f"{ramp_periods(r):g} | {f['d0']:g} | {f['method']} | {where} "
                          f"| {w['t_c']:.3f} | {w['H_F']:.3f} | {w['trough']:.3f} | {1e3 * w['level']:.1f} "
                          f"| {w['h_d']:.3f} |")
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "incident.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_merged(RESULTS / "incident.md", lines, rows)
 
 
 def calibration_table() -> None:
@@ -275,10 +297,11 @@ def calibration_table() -> None:
              "p* = p / (rho g H_F) over t* = -1800 ... 2200; false zeros: p = 0 with at least 5 fluid neighbours; "
              "mean level: the mean surface elevation 1-30 cm from the wall over the wave period that ends 0.5 s "
              "before the impact, against the initial still water level.\n",
-             "| wall x [m] | shelf water [m] | slope 1:N | ramp [periods] | density relaxation gamma | method | d0 [m] "
-             "| impact t [s] | p* P1 / P2 / P3 / P4 | largest p* on the wall at y [m] | H_F [m] | h_d [m] "
+             "| run | wall x [m] | shelf water [m] | slope 1:N | ramp [periods] | density relaxation gamma | method "
+             "| d0 [m] | impact t [s] | p* P1 / P2 / P3 / P4 | largest p* on the wall at y [m] | H_F [m] | h_d [m] "
              "| mean level [mm] | false zeros P1-P4 |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for run in sorted((HERE / "runs_calibration").glob("*_wall*")):
         if not (run / "summary.json").is_file():
             continue
@@ -294,16 +317,14 @@ def calibration_table() -> None:
         w = wave_heights(run, after)
         fz = [false_zeros(p[window, k], wet[window, k]) for k in range(4)]
         shelf = f"{info['shelf']:g}" + (" (wall on the slope)" if info.get("onSlope") else "")
-        lines.append(f"| {info['wall']:g} | {shelf} | {info.get('slope', 5):g} | {info.get('ramp', 1):g} | "
+        rows.append(f"| `{run.name}` | {info['wall']:g} | {shelf} | {info.get('slope', 5):g} | {info.get('ramp', 1):g} | "
                      f"{info.get('relax', 0):g} | "
                      f"{info['method']} | "
                      f"{info['d0']:g} | {t0 + 200 * T_UNIT:.3f} | "
                      + " / ".join(f"{v:.1f}" for v in pk)
                      + f" | {pa[wa, col].max() / (RHO * G * H_F):.1f} at {la[col, 1]:.2f} | {w['H_F']:.3f} | "
                      f"{w['h_d']:.3f} | {1e3 * mean_level(run, t0):.1f} | " + " / ".join(map(str, fz)) + " |")
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "calibration.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_merged(RESULTS / "calibration.md", lines, rows)
 
 
 def mean_level(run: Path, t0: float) -> float:
