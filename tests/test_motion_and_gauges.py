@@ -296,3 +296,6 @@ def test_flip_through_incident_trial_moves_the_wall_but_not_the_gauges(tmp_path)
         name = study.incident_name(*args, far_wall=3.25)
         assert name.endswith("_farwall3.25")
         assert study.incident_twin(name) == study.trial_name(*args[:5], slope=args[5])
+    # the up-rush gauge 1 cm before the wall: the far wall at 3.5 m has none
+    with pytest.raises(ValueError, match="no wave gauge within 2 mm of x = 3.49 m"):
+        study.jet_time(dst)

@@ -210,6 +210,24 @@ def flume(run: Path) -> dict:
             "shelf": round(0.2 - shelf_y, 6), "slope": round((float(par["slopeEnd"]) - 0.6) / shelf_y, 6)}
 
 
+def gauge_at(run: Path, x_gauges: np.ndarray, x: float, tol: float = 0.002) -> int:
+    """The index of the wave gauge at ``x`` (within ``tol``); a clear error if
+    the run has none there (a flume edited without its gauges)."""
+    k = int(np.argmin(np.abs(x_gauges - x)))
+    if abs(x_gauges[k] - x) > tol:
+        raise ValueError(f"{run.name}: no wave gauge within {1e3 * tol:g} mm of x = {x:.4g} m "
+                         f"(the nearest is at {x_gauges[k]:.4g} m; gauges: {', '.join(f'{v:g}' for v in x_gauges)})")
+    return k
+
+
+def gauges_between(run: Path, gap: np.ndarray, lo: float, hi: float) -> list[int]:
+    """The gauges ``lo``-``hi`` m before the wall (``gap`` = wall x - gauge x); an error if none."""
+    near = [k for k in range(len(gap)) if lo - 1e-9 <= gap[k] <= hi + 1e-9]
+    if not near:
+        raise ValueError(f"{run.name}: no wave gauge {100 * lo:g}-{100 * hi:g} cm before the wall")
+    return near
+
+
 def wave_near_wall(run: Path) -> dict | None:
     """The wave at the design wall's gauges, by one rule for a run with the wall
     and one without it: t_c is the crest's arrival at the wall's place, in the
@@ -223,7 +241,7 @@ def wave_near_wall(run: Path) -> dict | None:
     run has not reached its end."""
     locs, t, eta = read_probe_file(run / "postProcessing/gauges/0/eta")
     gap = design_wall_x(run) - locs[:, 0]
-    k1 = int(np.argmin(np.abs(gap - 0.01)))
+    k1 = gauge_at(run, locs[:, 0], design_wall_x(run) - 0.01)
     if len(t) == 0 or t[-1] < impacting_crest_start(run) + 1.0 - 0.01:
         return None                      # not run to its end (yet)
     if abs(wall_x(run) - design_wall_x(run)) < 1e-9:
@@ -232,7 +250,7 @@ def wave_near_wall(run: Path) -> dict | None:
         last = np.flatnonzero(t > impacting_crest_start(run))
         tc = float(t[last[np.nanargmax(eta[last, k1])]])   # the crest passing the wall's place
     before = (t > tc - 0.5) & (t <= tc)
-    near = [k for k in range(len(gap)) if 0.05 - 1e-9 <= gap[k] <= 0.15 + 1e-9]
+    near = gauges_between(run, gap, 0.05, 0.15)
     h_f = max(float(np.nanmax(eta[before, k]) - np.nanmin(eta[before, k])) for k in near)
     trough = -float(np.nanmin(eta[before, k1]))
     band = (gap >= 0.01 - 1e-9) & (gap <= 0.3 + 1e-9)
@@ -379,7 +397,7 @@ def jet_time(run: Path, after: float = 0.0) -> float:
     (1 cm from it) rises 3 cm above still water: the up-rush of the impact
     (kinematics, so the same for every method)."""
     locs, t, eta = read_probe_file(run / "postProcessing/gauges/0/eta")
-    k = int(np.argmin(np.abs(wall_x(run) - 0.01 - locs[:, 0])))
+    k = gauge_at(run, locs[:, 0], wall_x(run) - 0.01)
     up = np.flatnonzero((np.nan_to_num(eta[:, k], nan=-1.0) > 0.03) & (t > after))
     return float(t[up[0]]) if len(up) else float("nan")
 
@@ -438,14 +456,14 @@ def wave_heights(run: Path, after: float | None = None):
     ramp = ramp_periods(run)
     sel = (t > PERIOD * ramp) & (t < PERIOD * (ramp + 1))
     for xg in (0.3, 0.5):
-        k = int(np.argmin(np.abs(x - xg)))
+        k = gauge_at(run, x, xg)
         out[f"H at x = {x[k]:g} m"] = float(np.nanmax(eta[sel, k]) - np.nanmin(eta[sel, k]))
     ti = impact_time(run, impacting_crest_start(run) if after is None else after)
     before = (t > ti - 0.5) & (t <= ti)
     wx = wall_x(run)
-    near = [k for k in range(len(x)) if 0.05 - 1e-9 <= wx - x[k] <= 0.15 + 1e-9]
+    near = gauges_between(run, wx - x, 0.05, 0.15)
     out["H_F"] = max(float(np.nanmax(eta[before, k]) - np.nanmin(eta[before, k])) for k in near)
-    k = int(np.argmin(np.abs(wx - 0.01 - x)))
+    k = gauge_at(run, x, wx - 0.01)
     out["h_d"] = -float(np.nanmin(eta[before, k]))
     return out
 
