@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sphfoam.io.probefile import read_probe_file
-from sphfoam.post.signals import false_zeros
+from sphfoam.post.signals import false_zeros, false_zeros_under_water
 
 RHO_G_H_F = 1000 * 9.81 * 0.069
 T_UNIT = 0.069 / 1500.0
@@ -25,6 +25,7 @@ def flip_through(tmp_path_factory):
         locs, t, p = read_probe_file(case / f"postProcessing/{name}/0/p")
         _, _, wet = read_probe_file(case / f"postProcessing/{name}/0/fluidNeighbours")
         out[name] = (locs, t, p, wet)
+    out["gauges"] = read_probe_file(case / "postProcessing/gauges/0/eta")
     return out
 
 
@@ -49,3 +50,20 @@ def test_no_false_zeros_at_p1_to_p4(flip_through):
     t200 = t[np.argmax(p[:, 2])]
     window = np.abs((t - t200) / T_UNIT) < 2000
     assert [false_zeros(p[window, k], wet[window, k]) for k in range(4)] == [0, 0, 0, 0]
+
+
+@pytest.mark.slow
+def test_no_false_zeros_under_water_at_p1_to_p4(flip_through):
+    """The paper's false zero: a sensor marked free surface inside the water.
+    Here: p = 0 while the surface 1 cm before the wall stands at least the kernel
+    support (2h = 1.2 cm) above the sensor. (This measure was added after the
+    test above had failed on zeros taken with the surface at the sensor.)"""
+    locs, t, p, _ = flip_through["wallPressure"]
+    gl, tg, eta = flip_through["gauges"]
+    k = int(np.argmin(np.abs(gl[:, 0] - (locs[0, 0] - 0.01))))
+    assert abs(gl[k, 0] - (locs[0, 0] - 0.01)) < 1e-9
+    surface = np.interp(t, tg, SWL + eta[:, k])
+    t200 = t[np.argmax(p[:, 2])]
+    window = np.abs((t - t200) / T_UNIT) < 2000
+    assert [false_zeros_under_water(p[window, k], locs[k, 1], surface[window], 2 * 1.2 * 0.005)
+            for k in range(4)] == [0, 0, 0, 0]

@@ -142,3 +142,14 @@ def test_a_regenerated_table_keeps_the_rows_of_runs_not_on_disk(tmp_path):
     assert merge_rows(tmp_path / "none.md", ["| `c` | 3 |"]) == (["| `c` | 3 |"], [])
     with pytest.raises(ValueError):
         merge_rows(f, ["| c | 3 |"])
+
+
+def test_false_zeros_under_water_count_only_zeros_a_support_below_the_surface():
+    from sphfoam.post.signals import false_zeros_under_water
+
+    p = np.array([0.0, 0.0, 0.0, 0.0, 5.0, 0.0])
+    surface = np.array([0.215, 0.2115, 0.2125, np.nan, 0.3, 0.19])   # y of the surface at the wall
+    # sensor at y = 0.2, support 1.2 cm: the zeros at 0.215 and 0.2125 are under water;
+    # 0.2115 (at the surface), dry (nan) and the surface below the sensor are not
+    assert false_zeros_under_water(p, 0.2, surface, 0.012) == 2
+    assert false_zeros_under_water(p, 0.2, surface, 0.02) == 0

@@ -19,6 +19,17 @@ def false_zeros(p: np.ndarray, wet: np.ndarray, min_neighbours: float = 5) -> in
     return int(np.sum((p == 0.0) & (wet >= min_neighbours)))
 
 
+def false_zeros_under_water(p: np.ndarray, y_sensor: float, surface: np.ndarray, depth: float) -> int:
+    """Samples with p = 0 exactly while the water surface next to the wall
+    (``surface``: its y at each sample; nan when dry) stands at least ``depth``
+    above the sensor. With ``depth`` = the kernel support the sensor's whole
+    support is under water, so a free-surface flag there (Eq. 9) is a mistake:
+    the paper's false zero-pressure point. Within ``depth`` of the surface the
+    sensor may be at the surface, where p = 0 is the boundary condition."""
+    under = np.nan_to_num(surface - y_sensor, nan=-np.inf) >= depth
+    return int(np.sum((p == 0.0) & under))
+
+
 def still_water_cover(x: np.ndarray, kind: np.ndarray, walls: np.ndarray, support: float) -> int:
     """The fluid-neighbour count of a wall particle under still water: the
     smallest count among the wall particles ``walls`` (indices into the initial

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from sphfoam.io.probefile import read_probe_file
-from sphfoam.post.signals import false_zeros, submerged_samples
+from sphfoam.post.signals import false_zeros, false_zeros_under_water, submerged_samples
 from sphfoam.post.tables import merge_rows
 from sphfoam.post.variants import (add_ensemble_commands, add_variant_options, check_variant_options,
                                    completed_members, scheme_variant, variant_options, run_members, run_variant, set_entry)
@@ -472,16 +472,35 @@ def impact(run: Path) -> dict:
     """The flip-through of one run: t* (t* = 200 at the P3 peak), the window
     t* = -1800 ... 2200, peak p* at P1-P4 in it and the false zeros there
     (submerged: at least 5 fluid neighbours; fully covered: at least P1's count
-    under still water)."""
+    under still water; under water: the surface 1 cm before the wall at least
+    one kernel support above the sensor, ``false_zeros_under_water``)."""
     locs, t, p, wet = pressures(run)
     t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
     tstar = (t - t0) / T_UNIT
     window = np.abs(tstar - 200) < 2000
+    surface = surface_at_wall(run, t)
     return {"locs": locs, "t": t, "p": p, "wet": wet, "t0": t0, "tstar": tstar, "window": window,
             "peaks": (p[window] / (RHO * G * H_F)).max(axis=0),
             "false_zeros": [false_zeros(p[window, k], wet[window, k]) for k in range(4)],
             "false_zeros_covered": [false_zeros(p[window, k], wet[window, k], p1_still_water_cover(wet))
-                                    for k in range(4)]}
+                                    for k in range(4)],
+            "false_zeros_under_water": [false_zeros_under_water(p[window, k], locs[k, 1], surface[window],
+                                                                kernel_support(run)) for k in range(4)]}
+
+
+def surface_at_wall(run: Path, t: np.ndarray) -> np.ndarray:
+    """y of the water surface at the gauge 1 cm before the wall, at the times
+    ``t`` (nan while the gauge is dry)."""
+    locs, tg, eta = read_probe_file(run / "postProcessing/gauges/0/eta")
+    k = gauge_at(run, locs[:, 0], wall_x(run) - 0.01)
+    return np.interp(t, tg, locs[k, 1] + eta[:, k])
+
+
+def kernel_support(run: Path) -> float:
+    """2h of a run [m] (the cubic spline's support), from its case files."""
+    from sphfoam.config.foamdict import parse_file
+
+    return 2.0 * float(parse_file(run / "system/sphSchemes")["hByD0"]) * float(parse_file(run / "system/particleDict")["d0"])
 
 
 def wall_array_max(run: Path, t0: float) -> tuple[float, float]:
@@ -553,7 +572,7 @@ def report() -> None:
         y_max = wall_array_max(run, t0)
         rows.append((m, d0, info.get("particles"), info.get("steps"), info["wall_s"], ms, info.get("failure"),
                      peaks, int(np.argmax(peaks)), y_max))
-        fz.append((m, d0, imp["false_zeros"], imp["false_zeros_covered"],
+        fz.append((m, d0, imp["false_zeros"], imp["false_zeros_covered"], imp["false_zeros_under_water"],
                    [submerged_samples(wet[window, k]) for k in range(4)]))
         try:
             waves.append((m, d0, wave_heights(run)))
@@ -594,11 +613,15 @@ def report() -> None:
                      f"| {fail or '-'} |")
     lines += ["\n## False zero-pressure samples, t* = -1800 ... 2200\n",
               "p = 0 while the sensor's wall particle has at least 5 fluid neighbours (submerged, as in "
-              "damBreakHu) or at least as many as P1 has under still water at t = 0 (fully covered; 8 here).\n",
-              "| method | d0 [m] | P1 | P2 | P3 | P4 | fully covered: P1 / P2 / P3 / P4 | submerged samples P1-P4 |",
-              "|---|---|---|---|---|---|---|---|"]
-    lines += [f"| {m} | {d0:g} | " + " | ".join(map(str, z)) + f" | {' / '.join(map(str, c))} | {' / '.join(map(str, s))} |"
-              for m, d0, z, c, s in fz]
+              "damBreakHu) or at least as many as P1 has under still water at t = 0 (fully covered; 8 here); "
+              "under water: while the surface 1 cm before the wall stands at least one kernel support (2h) "
+              "above the sensor, so that a free-surface flag is a mistake (the paper's false zero-pressure point; "
+              "nearer the surface p = 0 may be the boundary condition).\n",
+              "| method | d0 [m] | P1 | P2 | P3 | P4 | fully covered: P1 / P2 / P3 / P4 | under water: P1 / P2 / P3 / P4 "
+              "| submerged samples P1-P4 |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {m} | {d0:g} | " + " | ".join(map(str, z)) + f" | {' / '.join(map(str, c))} | {' / '.join(map(str, u))} "
+              f"| {' / '.join(map(str, s))} |" for m, d0, z, c, u, s in fz]
     lines += ["\n## Waves [m]: incident height (target H_i = 0.047), H_F (target 0.069: crest to trough 5-15 cm "
               "from the wall, 0.5 s before the P3 peak), h_d (target 0.016: trough below still water 1 cm from the wall)\n",
               "| method | d0 [m] | " + " | ".join(waves[0][2]) + " |" if waves else "", "|---|---|" + "---|" * (len(waves[0][2]) if waves else 0)]
