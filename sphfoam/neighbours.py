@@ -72,35 +72,50 @@ def _count_inside(indptr, j, w, mask):
 
 @nb.njit(cache=True)
 def _cell_sort(x, cell, x0, y0, nx, ny):
+    """Cells of side ``cell`` from (x0, y0): each particle's cell (cx, cy), the
+    particles in cell order (a counting sort: by cell id cx + nx cy, then by
+    index), each particle's place in that order, the cells' starts in it, and
+    the coordinates in that order."""
     n = x.shape[0]
-    cid = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        cx = int((x[i, 0] - x0) / cell)
-        cy = int((x[i, 1] - y0) / cell)
-        cx = min(max(cx, 0), nx - 1)
-        cy = min(max(cy, 0), ny - 1)
-        cid[i] = cx + nx * cy
-    order = np.argsort(cid, kind="mergesort")
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
     start = np.zeros(nx * ny + 1, dtype=np.int64)
     for i in range(n):
-        start[cid[i] + 1] += 1
+        a = min(max(int((x[i, 0] - x0) / cell), 0), nx - 1)
+        b = min(max(int((x[i, 1] - y0) / cell), 0), ny - 1)
+        cx[i] = a
+        cy[i] = b
+        start[a + nx * b + 1] += 1
     for c in range(nx * ny):
         start[c + 1] += start[c]
-    return cid, order, start
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    inv = np.empty(n, dtype=np.int64)
+    xs0 = np.empty(n)
+    xs1 = np.empty(n)
+    for i in range(n):
+        c = cx[i] + nx * cy[i]
+        k = fill[c]
+        fill[c] += 1
+        order[k] = i
+        inv[i] = k
+        xs0[k] = x[i, 0]
+        xs1[k] = x[i, 1]
+    return cx, cy, order, inv, start, xs0, xs1
 
 
 @nb.njit(cache=True, parallel=True)
-def _count(cx_, cy_, xs0, xs1, start, nx, ny, xq0, xq1, cut2):
+def _count(cx_, cy_, xs0, xs1, start, nx, ny, x, cut2):
     """Pairs per particle. The cells cx-1..cx+1 of a row are contiguous in cell
     order, so each of the three rows is one candidate range; the test has no
     branch (the self pair, d = 0, is counted and taken off)."""
-    n = xq0.shape[0]
+    n = x.shape[0]
     counts = np.zeros(n, dtype=np.int64)
     for i in nb.prange(n):
         cx = cx_[i]
         cy = cy_[i]
-        xi = xq0[i]
-        yi = xq1[i]
+        xi = x[i, 0]
+        yi = x[i, 1]
         c = 0
         for yy in range(max(cy - 1, 0), min(cy + 2, ny)):
             for k in range(start[max(cx - 1, 0) + nx * yy], start[min(cx + 2, nx) + nx * yy]):
@@ -112,17 +127,17 @@ def _count(cx_, cy_, xs0, xs1, start, nx, ny, xq0, xq1, cut2):
 
 
 @nb.njit(cache=True, parallel=True)
-def _fill(cx_, cy_, xs0, xs1, order, inv, start, nx, ny, xq0, xq1, cut2, indptr, jout, dxo, dyo, d2o):
-    """The pairs, in the order ``_count`` visits them. Every candidate is written
-    and the write position advances only for a pair (no branch); once a row is
-    full, the writes go to the spare last slot, never into the next row."""
-    n = xq0.shape[0]
+def _fill(cx_, cy_, xs0, xs1, order, inv, start, nx, ny, x, cut2, indptr, jout):
+    """The neighbours j, in the order ``_count`` visits them. Every candidate is
+    written and the write position advances only for a pair (no branch); once
+    a row is full, the writes go to the spare last slot, never into the next row."""
+    n = x.shape[0]
     spare = jout.shape[0] - 1
     for i in nb.prange(n):
         cx = cx_[i]
         cy = cy_[i]
-        xi = xq0[i]
-        yi = xq1[i]
+        xi = x[i, 0]
+        yi = x[i, 1]
         me = inv[i]
         p = indptr[i]
         end = indptr[i + 1]
@@ -130,13 +145,28 @@ def _fill(cx_, cy_, xs0, xs1, order, inv, start, nx, ny, xq0, xq1, cut2, indptr,
             for k in range(start[max(cx - 1, 0) + nx * yy], start[min(cx + 2, nx) + nx * yy]):
                 ex = xi - xs0[k]
                 ey = yi - xs1[k]
-                d2 = ex * ex + ey * ey
-                q = p if p < end else spare
-                jout[q] = order[k]
-                dxo[q] = ex
-                dyo[q] = ey
-                d2o[q] = d2
-                p += (d2 < cut2) & (k != me)
+                jout[p if p < end else spare] = order[k]
+                p += (ex * ex + ey * ey < cut2) & (k != me)
+
+
+@nb.njit(cache=True, parallel=True)
+def _pair_geometry(indptr, j, x):
+    """x_ij (dx, dy) and |x_ij| of every pair (the same arithmetic as the search's test)."""
+    n = indptr.shape[0] - 1
+    m = j.shape[0]
+    dx = np.empty(m)
+    dy = np.empty(m)
+    r = np.empty(m)
+    for i in nb.prange(n):
+        xi = x[i, 0]
+        yi = x[i, 1]
+        for k in range(indptr[i], indptr[i + 1]):
+            ex = xi - x[j[k], 0]
+            ey = yi - x[j[k], 1]
+            dx[k] = ex
+            dy[k] = ey
+            r[k] = np.sqrt(ex * ex + ey * ey)
+    return dx, dy, r
 
 
 def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
@@ -152,25 +182,17 @@ def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
         raise ValueError(
             f"particles spread over {nx}x{ny} cells of {cutoff:g} m: the domain has blown up"
         )
-    cid, order, start = _cell_sort(x, float(cutoff), lo[0], lo[1], nx, ny)
+    cx, cy, order, inv, start, xs0, xs1 = _cell_sort(x, float(cutoff), lo[0], lo[1], nx, ny)
     cut2 = float(cutoff) ** 2
-    xs0 = np.ascontiguousarray(x[order, 0])  # candidates in cell order: contiguous reads
-    xs1 = np.ascontiguousarray(x[order, 1])
-    xq0 = np.ascontiguousarray(x[:, 0])
-    xq1 = np.ascontiguousarray(x[:, 1])
-    inv = np.empty(len(x), dtype=np.int64)  # each particle's place in cell order
-    inv[order] = np.arange(len(x))
-    cx, cy = cid % nx, cid // nx
-    counts = _count(cx, cy, xs0, xs1, start, nx, ny, xq0, xq1, cut2)
+    counts = _count(cx, cy, xs0, xs1, start, nx, ny, x, cut2)
     indptr = np.zeros(len(x) + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
     npairs = int(indptr[-1])
     j = np.empty(npairs + 1, dtype=np.int64)   # + the spare slot of _fill
-    dx = np.empty(npairs + 1)
-    dy = np.empty(npairs + 1)
-    d2 = np.empty(npairs + 1)
-    _fill(cx, cy, xs0, xs1, order, inv, start, nx, ny, xq0, xq1, cut2, indptr, j, dx, dy, d2)
-    return Neighbours(indptr=indptr, j=j[:npairs], dx=dx[:npairs], dy=dy[:npairs], r=np.sqrt(d2[:npairs]))
+    _fill(cx, cy, xs0, xs1, order, inv, start, nx, ny, x, cut2, indptr, j)
+    j = j[:npairs]
+    dx, dy, r = _pair_geometry(indptr, j, x)
+    return Neighbours(indptr=indptr, j=j, dx=dx, dy=dy, r=r)
 
 
 @nb.njit(cache=True, parallel=True)
