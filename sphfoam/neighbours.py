@@ -71,6 +71,23 @@ def _count_inside(indptr, j, w, mask):
 
 
 @nb.njit(cache=True)
+def _bounds(x):
+    """(min, max) of the columns of ``x`` (N, 2) in one pass (numpy's axis-0
+    reductions of an (N, 2) array are strided); nan if there is a nan."""
+    lo = np.full(2, np.inf)
+    hi = np.full(2, -np.inf)
+    for i in range(x.shape[0]):
+        for d in range(2):
+            v = x[i, d]
+            if v != v:
+                lo[d] = hi[d] = np.nan
+                return lo, hi
+            lo[d] = min(lo[d], v)
+            hi[d] = max(hi[d], v)
+    return lo, hi
+
+
+@nb.njit(cache=True)
 def _cell_sort(x, cell, x0, y0, nx, ny):
     """Cells of side ``cell`` from (x0, y0): each particle's cell (cx, cy), the
     particles in cell order (a counting sort: by cell id cx + nx cy, then by
@@ -174,8 +191,8 @@ def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
     A row lists its neighbours cell row by cell row (bottom to top), left to
     right, and within a cell in particle order."""
     x = np.ascontiguousarray(x, dtype=np.float64)
-    lo = x.min(axis=0) - 1e-9
-    hi = x.max(axis=0) + 1e-9
+    lo, hi = _bounds(x)
+    lo, hi = lo - 1e-9, hi + 1e-9
     nx = max(1, int(np.ceil((hi[0] - lo[0]) / cutoff)))
     ny = max(1, int(np.ceil((hi[1] - lo[1]) / cutoff)))
     if nx * ny > 4 * len(x) + 1024:

@@ -40,7 +40,7 @@ from .operators.laplacian import assemble_ppe
 from .operators.pressure_gradient import pressure_acceleration
 from .operators.viscosity import viscous_acceleration
 from .particles import DUMMY, FLUID, ParticleSet
-from .timestep import choose_dt, landing_step
+from .timestep import choose_dt, landing_step, max_row_norm
 
 
 @dataclass
@@ -115,8 +115,8 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     if fixed_dt is not None:
         dt = min(fixed_dt, dt_cap)
     else:
-        dt = min(choose_dt(ps.u[fluid], a_pred[fluid], max_co=scheme.max_co, d0=scheme.d0,
-                           h=scheme.h, nu=scheme.nu, max_dt=np.inf), dt_cap)
+        dt = min(choose_dt(ps.u, a_pred, max_co=scheme.max_co, d0=scheme.d0,
+                           h=scheme.h, nu=scheme.nu, max_dt=np.inf, mask=fluid), dt_cap)
     dt = landing_step(dt, land_in)
     state.dt = dt
     # 5. prediction
@@ -130,7 +130,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
         shifts.append(shift)
     state.u_star, state.x_star = u_star, x_star
     # 6. predicted density (a fresh search only if a pair could have crossed the skin)
-    disp = float(np.sqrt(((x_star - ps.x) ** 2).sum(axis=1).max())) if ps.n else 0.0
+    disp = float(max_row_norm(x_star - ps.x, np.ones(ps.n, dtype=np.bool_)))
     if 2.0 * disp < skin(scheme):
         rho_star = density_at(nbr, x_star, ps.m, scheme.kernel)
     else:

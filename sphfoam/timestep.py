@@ -12,7 +12,24 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
+
+
+@nb.njit(cache=True)
+def max_row_norm(v, mask):
+    """max |v_i| over the rows with ``mask[i]`` (v of shape (N, 2)); nan if one
+    of them is nan; 0 if none is selected. The same value as numpy's
+    ``np.sqrt((v[mask] ** 2).sum(axis=1).max())``, without the copies."""
+    m = 0.0
+    for i in range(v.shape[0]):
+        if mask[i]:
+            s = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+            if s != s:
+                return np.nan
+            if s > m:
+                m = s
+    return np.sqrt(m)
 
 
 def displacement_bound(umax: float, amax: float, max_co: float, d0: float) -> float:
@@ -27,9 +44,12 @@ def viscous_bound(h: float, nu: float) -> float:
     return math.inf if nu <= 0 else 0.125 * h * h / nu
 
 
-def choose_dt(u: np.ndarray, a: np.ndarray, *, max_co, d0, h, nu, max_dt) -> float:
-    umax = float(np.sqrt((u * u).sum(axis=1).max())) if len(u) else 0.0
-    amax = float(np.sqrt((a * a).sum(axis=1).max())) if len(a) else 0.0
+def choose_dt(u: np.ndarray, a: np.ndarray, *, max_co, d0, h, nu, max_dt, mask=None) -> float:
+    """The stable step for velocities ``u`` and accelerations ``a`` (N, 2), over
+    the rows in ``mask`` (all by default)."""
+    sel = np.ones(len(u), dtype=np.bool_) if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
+    umax = float(max_row_norm(np.ascontiguousarray(u, dtype=np.float64), sel))
+    amax = float(max_row_norm(np.ascontiguousarray(a, dtype=np.float64), sel))
     return min(displacement_bound(umax, amax, max_co, d0), viscous_bound(h, nu), max_dt)
 
 

@@ -24,3 +24,15 @@ def test_pairs_match_brute_force_in_cell_order(n, extent, seed):
         assert sorted(got) == want and key == sorted(key)
         assert np.array_equal(nbr.dx[row], d[got, 0]) and np.array_equal(nbr.dy[row], d[got, 1])
         assert np.allclose(nbr.r[row], r[got], rtol=1e-15, atol=0)
+
+
+def test_max_row_norm_is_numpys_value_and_keeps_nan():
+    from sphfoam.timestep import max_row_norm
+
+    v = np.random.default_rng(5).normal(size=(999, 2))
+    mask = np.arange(999) % 3 == 0
+    assert max_row_norm(v, mask) == np.sqrt((v[mask] ** 2).sum(axis=1).max())
+    assert max_row_norm(v, np.zeros(999, bool)) == 0.0
+    v[4, 1] = np.nan
+    assert np.isnan(max_row_norm(v, np.ones(999, bool)))
+    assert not np.isnan(max_row_norm(v, mask))          # row 4 is not selected
