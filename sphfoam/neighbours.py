@@ -35,7 +35,6 @@ class Neighbours:
     w0: float = 0.0  # W(0), the self contribution to density sums
     cache: dict = field(default_factory=dict, repr=False)  # per-step results shared by readers
 
-
     @property
     def n_pairs(self) -> int:
         return len(self.j)
