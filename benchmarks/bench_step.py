@@ -77,8 +77,8 @@ def cpu_seconds() -> tuple[float, float]:
 
 def bench_size(label: str, solver: str, steps: int, keep_memory: bool = True) -> dict:
     from sphfoam.config.case import load_case
-    from sphfoam.memory import keep_freed_memory
     from sphfoam.geometry import build_particles
+    from sphfoam.memory import keep_freed_memory
     from sphfoam.particles import FLUID
     from sphfoam.projection import advance
     from sphfoam.runner import scheme_from_case

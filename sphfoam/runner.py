@@ -32,8 +32,8 @@ from .config.case import Case
 from .errors import RunFailure
 from .geometry import build_particles
 from .io.pvd import write_pvd
-from .memory import keep_freed_memory
 from .io.vtu import read_vtu, write_vtu
+from .memory import keep_freed_memory
 from .particles import DUMMY, FLUID, WALL, ParticleSet
 from .projection import Scheme, StepReport, advance
 
