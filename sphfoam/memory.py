@@ -4,10 +4,10 @@ taking fresh ones from the kernel every step.
 
 By default glibc serves allocations above a threshold (128 kB, raised as big
 blocks are freed) with ``mmap`` and hands freed memory at the top of the heap
-back to the kernel above 2x that. Each step then touches new zero pages: a
-damBreakHu run to 0.4 s (d0 = 4 mm, 1753 steps) took 2.2 million page faults
-and 37.8 s; with these settings 32 thousand and 34.4 s, the same peak memory
-(222 MB) and bit-identical results (``benchmarks/README.md``).
+back to the kernel above 2x that. Each step then touches new zero pages: the
+damBreakHu run to 1 s (d0 = 4 mm, 4095 steps) took 5.3 million page faults
+and a 96.5 s time loop; with these settings 33 thousand and 88.8 s, the same
+peak memory (224 MB) and bit-identical results (``benchmarks/README.md``).
 
 A no-op where the C library is not glibc (macOS, Windows, musl)."""
 from __future__ import annotations

@@ -33,7 +33,7 @@ class Neighbours:
     gx: np.ndarray = None
     gy: np.ndarray = None
     w0: float = 0.0  # W(0), the self contribution to density sums
-    cache: dict = field(default_factory=dict, repr=False)  # per-step results shared by readers
+    cache: dict = field(default_factory=dict, repr=False, compare=False)  # per-step results shared by readers
 
     @property
     def n_pairs(self) -> int:
@@ -50,9 +50,10 @@ class Neighbours:
     def fluid_neighbour_count(self, kind: np.ndarray, fluid_kind: int) -> np.ndarray:
         """``count_within_support(kind == fluid_kind)``, computed once per pair list
         (every function object that asks in a step shares it)."""
-        c = self.cache.get("fluidNeighbours")
+        key = ("neighboursOfKind", int(fluid_kind))   # the particle kinds do not change within a step
+        c = self.cache.get(key)
         if c is None:
-            c = self.cache["fluidNeighbours"] = self.count_within_support(kind == fluid_kind)
+            c = self.cache[key] = self.count_within_support(kind == fluid_kind)
         return c
 
 
@@ -191,6 +192,8 @@ def find_neighbours(x: np.ndarray, cutoff: float) -> Neighbours:
     right, and within a cell in particle order."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     lo, hi = _bounds(x)
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError("non-finite particle positions (nan or inf): the run has blown up")
     lo, hi = lo - 1e-9, hi + 1e-9
     nx = max(1, int(np.ceil((hi[0] - lo[0]) / cutoff)))
     ny = max(1, int(np.ceil((hi[1] - lo[1]) / cutoff)))

@@ -243,7 +243,8 @@ def next_write_time(case: Case, t: float) -> float:
 
 
 def blas_threads() -> int:
-    """OpenBLAS threads for a run: ``OPENBLAS_NUM_THREADS`` if set, else 1."""
+    """BLAS threads for a run (every BLAS threadpoolctl finds: OpenBLAS, MKL,
+    BLIS): ``OPENBLAS_NUM_THREADS`` if set, else 1."""
     try:
         return max(1, int(os.environ.get("OPENBLAS_NUM_THREADS", "1")))
     except ValueError:
@@ -257,7 +258,8 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     loaded with: with two, numpy's dot products sum in another order, and a run
     from the API left the ``sphfoam run`` trajectory (a flume's P3 11.14
     against 10.03). threadpoolctl sets it on the loaded libraries at run time.
-    Freed memory stays in the process (``memory.keep_freed_memory``)."""
+    Freed memory stays in the process (``memory.keep_freed_memory``): a
+    process-wide setting of glibc's malloc that stays after the run."""
     keep_freed_memory()
     with threadpool_limits(limits=blas_threads(), user_api="blas"):
         return _run(case, log or Log(), progress)

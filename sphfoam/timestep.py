@@ -48,6 +48,8 @@ def choose_dt(u: np.ndarray, a: np.ndarray, *, max_co, d0, h, nu, max_dt, mask=N
     """The stable step for velocities ``u`` and accelerations ``a`` (N, 2), over
     the rows in ``mask`` (all by default)."""
     sel = np.ones(len(u), dtype=np.bool_) if mask is None else np.ascontiguousarray(mask, dtype=np.bool_)
+    if not (len(sel) == len(u) == len(a)):
+        raise ValueError(f"choose_dt: u, a and mask have {len(u)}, {len(a)} and {len(sel)} rows")
     umax = float(max_row_norm(np.ascontiguousarray(u, dtype=np.float64), sel))
     amax = float(max_row_norm(np.ascontiguousarray(a, dtype=np.float64), sel))
     return min(displacement_bound(umax, amax, max_co, d0), viscous_bound(h, nu), max_dt)

@@ -32,5 +32,7 @@ def test_freed_arrays_reuse_their_pages():
 
     default, kept = faults("default"), faults("keep")
     pages = 5 * 10 * 2_000_000 // 4096
-    assert default > pages / 2      # glibc's defaults: the freed heap top goes back to the kernel
+    # glibc's defaults: the freed heap top goes back to the kernel (this assumes no
+    # MALLOC_* variables and no preloaded allocator: it checks the test's premise)
+    assert default > pages / 2
     assert kept < pages / 20

@@ -6,7 +6,8 @@ import pytest
 from sphfoam.neighbours import find_neighbours
 
 
-@pytest.mark.parametrize("n,extent,seed", [(1, 1.0, 0), (2, 0.01, 1), (700, 0.1, 2), (2000, (1.0, 0.03), 3)])
+@pytest.mark.parametrize("n,extent,seed", [(1, 1.0, 0), (2, 0.01, 1), (700, 0.1, 2), (2000, (1.0, 0.03), 3),
+                                            (300, (0.5, 0.004), 4)])   # the last: one row of cells
 def test_pairs_match_brute_force_in_cell_order(n, extent, seed):
     x = np.random.default_rng(seed).random((n, 2)) * np.asarray(extent)
     x[n // 2:n // 2 + 2] = x[0]          # coincident particles are neighbours too
@@ -23,7 +24,7 @@ def test_pairs_match_brute_force_in_cell_order(n, extent, seed):
         key = [(cell[j, 1], cell[j, 0], j) for j in got]   # cell row, cell column, particle
         assert sorted(got) == want and key == sorted(key)
         assert np.array_equal(nbr.dx[row], d[got, 0]) and np.array_equal(nbr.dy[row], d[got, 1])
-        assert np.allclose(nbr.r[row], r[got], rtol=1e-15, atol=0)
+        assert np.array_equal(nbr.r[row], np.sqrt(d[got, 0] ** 2 + d[got, 1] ** 2))
 
 
 def test_max_row_norm_is_numpys_value_and_keeps_nan():
@@ -36,3 +37,18 @@ def test_max_row_norm_is_numpys_value_and_keeps_nan():
     v[4, 1] = np.nan
     assert np.isnan(max_row_norm(v, np.ones(999, bool)))
     assert not np.isnan(max_row_norm(v, mask))          # row 4 is not selected
+
+
+def test_non_finite_positions_stop_the_search_with_a_message():
+    x = np.random.default_rng(0).random((50, 2))
+    x[7, 1] = np.nan
+    with pytest.raises(ValueError, match="non-finite particle positions"):
+        find_neighbours(x, 0.1)
+
+
+def test_choose_dt_refuses_a_mask_of_another_length():
+    from sphfoam.timestep import choose_dt
+
+    u = np.zeros((10, 2))
+    with pytest.raises(ValueError, match="10, 10 and 9 rows"):
+        choose_dt(u, u, max_co=0.1, d0=0.01, h=0.012, nu=1e-6, max_dt=1.0, mask=np.ones(9, bool))

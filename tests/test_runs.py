@@ -357,15 +357,51 @@ def blas():
     return max(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
 
 before = blas()
+kept = []
+runner.keep_freed_memory = lambda: kept.append(1)   # run_case keeps freed memory too
 runner._run = lambda case, log, progress: blas()   # the time loop, replaced by a look at BLAS
-print(before, runner.run_case(None))
+print(before, runner.run_case(None), len(kept))
 """
 
 
 def test_a_run_uses_one_blas_thread_when_numpy_was_imported_first():
     import subprocess
     out = subprocess.run([sys.executable, "-c", BLAS_PROBE], capture_output=True, text=True, check=True)
-    before, inside = map(int, out.stdout.split())
+    before, inside, kept = map(int, out.stdout.split())
+    assert kept == 1
     if before == 1:
         pytest.skip("OpenBLAS starts with one thread on this machine: nothing to limit")
     assert inside == 1
+
+
+def test_run_time_checks_name_what_went_wrong():
+    from types import SimpleNamespace
+
+    from sphfoam.interfaces import SolveInfo
+    from sphfoam.particles import FLUID, WALL, ParticleSet
+    from sphfoam.runner import _check
+
+    case = SimpleNamespace(solution=SimpleNamespace(guards=SimpleNamespace(maxDensityRatio=2.0, abortResidual=1e-3)),
+                           setup=SimpleNamespace(rho0=1000.0))
+    domain = (0.0, 0.0, 1.0, 1.0)
+
+    def state(**change):
+        ps = ParticleSet(x=np.full((3, 2), 0.5), u=np.zeros((3, 2)), p=np.zeros(3), rho=np.full(3, 1000.0),
+                         m=np.ones(3), kind=np.array([FLUID, FLUID, WALL]), id=np.arange(3))
+        for name, (i, value) in change.items():
+            getattr(ps, name)[i] = value
+        return ps
+
+    def rep(residual=1e-7):
+        return SimpleNamespace(solve=SolveInfo(10, residual, True, "pcg"))
+
+    assert _check(case, state(), rep(), domain) is None
+    msg, mask = _check(case, state(u=(1, np.nan)), rep(), domain)
+    assert msg.startswith("1 particles have NaN/inf") and mask.tolist() == [False, True, False]
+    assert _check(case, state(), rep(0.1), domain)[0].startswith("PPE not solved: true residual 0.1")
+    msg, mask = _check(case, state(rho=(0, 2500.0)), rep(), domain)
+    assert "density above 2 rho0 (max 2500" in msg and mask.tolist() == [True, False, False]
+    assert _check(case, state(rho=(2, 2500.0)), rep(), domain) is None       # a wall particle: not checked
+    msg, mask = _check(case, state(x=(1, 1.5)), rep(), domain)
+    assert msg.startswith("1 fluid particles left the domain") and mask.tolist() == [False, True, False]
+    assert _check(case, state(x=(2, 1.5)), rep(), domain) is None            # walls may stand anywhere

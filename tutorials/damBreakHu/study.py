@@ -5,6 +5,7 @@ matrix and report it against the experiment and the paper (§5.1-5.2, Tables 2-3
     python tutorials/damBreakHu/study.py stability --d0 0.006 0.008   # stability map runs, to 0.5 s
     python tutorials/damBreakHu/study.py report          # results/*.md, results/*.png
     python tutorials/damBreakHu/study.py martinMoyce     # surge front against Martin & Moyce (1952)
+    python tutorials/damBreakHu/study.py falseZeros      # false zeros at A by three measures (prints)
     python tutorials/damBreakHu/study.py ensemble --members 8 --jobs 2   # perturbed runs, runs_ensemble/
     python tutorials/damBreakHu/study.py ensemble --apply-to walls [--wall-test tangential]   # ASA options
     python tutorials/damBreakHu/study.py ensemble --shifting fickian [--clip-negative no]     # shifting, clipping
@@ -87,6 +88,31 @@ def fully_covered(run: Path) -> int:
     left = np.flatnonzero((ps.kind == WALL) & (ps.x[:, 0] < d0 / 2) & (ps.x[:, 1] > support)
                           & (ps.x[:, 1] < COLUMN_H - support))
     return still_water_cover(ps.x, ps.kind, left, support)
+
+
+def false_zero_table() -> None:
+    """Print the false zeros at A of every run in runs/ by the three measures:
+    at least 5 fluid neighbours, fully covered (``fully_covered``), and under
+    water (the surface at the ``wallLevel`` gauge next to the wall at least a
+    kernel support above the sensor; ``false_zeros_under_water``). Prints only:
+    results/ is not rewritten (its tables hold runs that may not be on disk)."""
+    from sphfoam.config.case import load_case
+    from sphfoam.io.probefile import read_probe_file
+    from sphfoam.post.signals import false_zeros, false_zeros_under_water
+
+    print("| run | sensor y [m] | p = 0, >= 5 fluid neighbours | fully covered | under water | samples |")
+    print("|---|---|---|---|---|---|")
+    for run in sorted(RUNS.glob("*_d0*")):
+        if not (run / "postProcessing/wallLevel/0/eta").is_file():
+            continue
+        locs, t, p, wet = load(run)
+        gl, tg, eta = read_probe_file(run / "postProcessing/wallLevel/0/eta")
+        surface = np.interp(t, tg, gl[0, 1] + eta[:, 0])      # the gauge next to the impacted wall
+        support, cover = load_case(run).kernel.support, fully_covered(run)
+        for k in range(len(locs)):
+            print(f"| `{run.name}` | {locs[k, 1]:g} | {false_zeros(p[:, k], wet[:, k])} | "
+                  f"{false_zeros(p[:, k], wet[:, k], cover)} | "
+                  f"{false_zeros_under_water(p[:, k], locs[k, 1], surface, support)} | {len(t)} |")
 
 
 def report() -> None:
@@ -472,6 +498,7 @@ def main() -> None:
     st.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     sub.add_parser("report")
     sub.add_parser("martinMoyce", help="surge front of a Martin & Moyce column against the experiment")
+    sub.add_parser("falseZeros", help="print the false zeros at A of the runs in runs/ by three measures")
     add_ensemble_commands(sub, METHODS, "CISPH-HS-ASA", 0.004, members=8)
     add_variant_options(sub.choices["ensemble"])
     a = ap.parse_args()
@@ -492,6 +519,8 @@ def main() -> None:
         ensemble_report()
     elif a.cmd == "martinMoyce":
         martin_moyce()
+    elif a.cmd == "falseZeros":
+        false_zero_table()
     else:
         report()
 

@@ -267,7 +267,8 @@ def write_merged(path: Path, head: list[str], rows: list[str]) -> None:
     path.write_text("\n".join(head + merged) + "\n")
     print("\n".join(head + merged))
     if kept:
-        print(f"\n{path.name}: {len(kept)} rows kept from the file (their runs are not on disk): {', '.join(kept)}")
+        print(f"\n{path.name}: {len(kept)} rows kept from the file (not regenerated: their runs are not on disk, "
+              f"or not finished there): {', '.join(kept)}")
 
 
 def incident_report() -> None:
@@ -497,10 +498,10 @@ def surface_at_wall(run: Path, t: np.ndarray) -> np.ndarray:
 
 
 def kernel_support(run: Path) -> float:
-    """2h of a run [m] (the cubic spline's support), from its case files."""
-    from sphfoam.config.foamdict import parse_file
+    """The kernel's support of a run [m] (2h for the cubic spline), from its case."""
+    from sphfoam.config.case import load_case
 
-    return 2.0 * float(parse_file(run / "system/sphSchemes")["hByD0"]) * float(parse_file(run / "system/particleDict")["d0"])
+    return float(load_case(run).kernel.support)
 
 
 def wall_array_max(run: Path, t0: float) -> tuple[float, float]:
