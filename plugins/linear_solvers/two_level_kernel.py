@@ -112,9 +112,31 @@ def galerkin_coarse(indptr, indices, data, agg, nc):
 
 
 @nb.njit(cache=True)
+def u_diagonal(u_ptr, u_ind, u_val):
+    """The diagonal of SuperLU's U (CSC), summed over a column's diagonal entries
+    in storage order, as ``lu_solve`` needs it."""
+    nc = u_ptr.shape[0] - 1
+    diag = np.zeros(nc)
+    for j in range(nc):
+        d = 0.0
+        for k in range(u_ptr[j], u_ptr[j + 1]):
+            if u_ind[k] == j:
+                d += u_val[k]
+        diag[j] = d
+    return diag
+
+
+@nb.njit(cache=True)
 def lu_solve(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, rhs, out):
     """Solve E y = rhs with SuperLU's factors Pr E Pc = L U (L, U in CSC, L unit
     lower triangular): w = U^-1 L^-1 Pr rhs, y = Pc w."""
+    lu_solve_diag(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c,
+                  u_diagonal(u_ptr, u_ind, u_val), rhs, out)
+
+
+@nb.njit(cache=True)
+def lu_solve_diag(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, u_diag, rhs, out):
+    """``lu_solve`` with U's diagonal given (``u_diagonal``, once per PPE solve)."""
     nc = rhs.shape[0]
     w = np.empty(nc)
     for i in range(nc):
@@ -127,11 +149,7 @@ def lu_solve(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, rhs, out)
                 if r > j:
                     w[r] -= l_val[k] * wj
     for j in range(nc - 1, -1, -1):          # U w'' = w'
-        d = 0.0
-        for k in range(u_ptr[j], u_ptr[j + 1]):
-            if u_ind[k] == j:
-                d += u_val[k]
-        w[j] /= d
+        w[j] /= u_diag[j]
         wj = w[j]
         if wj != 0.0:
             for k in range(u_ptr[j], u_ptr[j + 1]):
@@ -143,12 +161,12 @@ def lu_solve(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, rhs, out)
 
 
 @nb.njit(cache=True)
-def _precondition(r, dinv, agg, rc, ec, factors, z):
+def _precondition(r, dinv, agg, rc, ec, factors, u_diag, z):
     rc[:] = 0.0
     for i in range(r.shape[0]):
         rc[agg[i]] += r[i]
     l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c = factors
-    lu_solve(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, rc, ec)
+    lu_solve_diag(l_ptr, l_ind, l_val, u_ptr, u_ind, u_val, perm_r, perm_c, u_diag, rc, ec)
     for i in range(r.shape[0]):
         z[i] = dinv[i] * r[i] + ec[agg[i]]
 
@@ -175,6 +193,7 @@ def two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter
         return np.zeros(n), 0, 0.0
     dinv = jacobi_inverse(indptr, indices, data)
     nc = factors[6].shape[0]
+    u_diag = u_diagonal(factors[3], factors[4], factors[5])
     rc = np.empty(nc)
     ec = np.empty(nc)
     r = np.empty(n)
@@ -201,7 +220,7 @@ def two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter
         beta = (rho_new / rho) * (alpha / omega)
         for i in range(n):
             p[i] = r[i] + beta * (p[i] - omega * v[i])
-        _precondition(p, dinv, agg, rc, ec, factors, phat)
+        _precondition(p, dinv, agg, rc, ec, factors, u_diag, phat)
         csr_matvec_rows(indptr, indices, data, phat, v)
         rv = np.dot(rhat, v)
         if rv == 0.0 or not np.isfinite(rv):
@@ -215,7 +234,7 @@ def two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter
             r[:] = s
             rnorm = _norm(r)
             break
-        _precondition(s, dinv, agg, rc, ec, factors, shat)
+        _precondition(s, dinv, agg, rc, ec, factors, u_diag, shat)
         csr_matvec_rows(indptr, indices, data, shat, t)
         tt = np.dot(t, t)
         omega = np.dot(t, s) / tt if tt > 0.0 else 0.0
