@@ -260,8 +260,8 @@ def wave_near_wall(run: Path) -> dict | None:
 
 
 def write_merged(path: Path, head: list[str], rows: list[str]) -> None:
-    """Write ``head`` and ``rows`` to ``path``, keeping the file's rows of runs
-    that are not on disk (``sphfoam.post.tables.merge_rows``), and print it."""
+    """Write ``head`` and ``rows`` to ``path``, keeping the file's rows that
+    ``rows`` does not regenerate (``sphfoam.post.tables.merge_rows``), and print it."""
     merged, kept = merge_rows(path, rows)
     path.parent.mkdir(exist_ok=True)
     path.write_text("\n".join(head + merged) + "\n")
