@@ -111,3 +111,36 @@ def test_two_level_falls_back_when_the_coarse_matrix_is_singular():
     xs, info = solver.solve(A, b, np.zeros(2))
     assert info.solver.startswith("pcg") and info.converged
     assert np.allclose(A @ xs, b)
+
+
+FRESH_SOLVE = """
+import sys
+import numpy as np, scipy.sparse as sp
+from sphfoam.interfaces import SetupContext
+from sphfoam_plugins.linear_solvers.cg_kernel import csr_arrays, csr_matvec_rows
+from sphfoam_plugins.linear_solvers.two_level import TwoLevelBiCGStab
+n = 40
+A = sp.diags([-np.ones(n - 1), 2.01 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1]).tocsr()
+if sys.argv[1] == "matvec":
+    csr_matvec_rows(*csr_arrays(A), np.ones(n), np.empty(n))
+else:
+    ctx = SetupContext(d0=0.01, h=0.012, rho0=1000.0, nu=1e-6, gravity=(0.0, -9.81))
+    x, info = TwoLevelBiCGStab(TwoLevelBiCGStab.Settings(), ctx).solve(A, np.ones(n), np.zeros(n))
+    assert info.converged
+"""
+
+
+def test_two_level_solve_from_numba_cache_in_a_fresh_process(tmp_path):
+    """The compiled BiCGStab loop calls a parallel kernel. Cached after that
+    kernel was (an edit of two_level_kernel.py does this), then loaded by a
+    fresh process whose first parallel work it is, it died with a segmentation
+    fault (rc -11) until ``two_level_bicgstab`` started numba's threads first
+    (numba issue #8578 describes the same pattern)."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
+    for step in ("matvec", "solve", "solve"):   # the inner kernel cached, the loop compiled, the loop loaded
+        out = subprocess.run([sys.executable, "-c", FRESH_SOLVE, step], env=env, capture_output=True, text=True)
+        assert out.returncode == 0, (step, out.returncode, out.stderr[-2000:])

@@ -176,8 +176,21 @@ def _norm(v):
     return np.sqrt(np.dot(v, v))
 
 
-@nb.njit(cache=True)
 def two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
+    """``_two_level_bicgstab`` once numba's threads are running.
+
+    The compiled loop calls a parallel kernel (``csr_matvec_rows``) from compiled
+    code. When it was loaded from numba's cache and is the first parallel work of
+    the process, numba has not started its threading layer, and the process dies
+    with a segmentation fault (a fresh ``python -c`` calling
+    ``TwoLevelBiCGStab.solve``; a run never got here first). ``get_num_threads``
+    starts the threads, and costs nothing once they run."""
+    nb.get_num_threads()
+    return _two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter)
+
+
+@nb.njit(cache=True)
+def _two_level_bicgstab(indptr, indices, data, b, x0, agg, factors, rtol, maxiter):
     """BiCGStab (van der Vorst 1992, right-preconditioned as scipy's) on A x = b
     from x0 with M^-1 = D^-1 + Z E^-1 Z^T; stops when ||b - A x|| <= rtol ||b||.
     Returns (x, iterations, ||b - A x|| / ||b||), two products per iteration.
