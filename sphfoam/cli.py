@@ -40,9 +40,11 @@ def _cmd_check(args) -> int:
     from .config.case import load_case
     from .geometry import build_particles
     from .particles import DUMMY, FLUID, WALL
+    from .runner import check_function_objects
 
     case = load_case(args.case)
     ps = build_particles(case.particle_dict, case.setup.rho0, case.kernel)
+    check_function_objects(case, ps)
     n = {k: int((ps.kind == v).sum()) for k, v in (("fluid", FLUID), ("wall", WALL), ("dummy", DUMMY))}
     print(f"{args.case}: OK. method {case.method}; {ps.n} particles ({n['fluid']} fluid, "
           f"{n['wall']} wall, {n['dummy']} dummy); functions: "
@@ -137,8 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
         from .registry import get_plugins
 
         get_plugins().pm.hook.sphfoam_add_cli_options(subparsers=sub)
-    except Exception:  # a broken third-party plugin must not break `sphfoam --help`
-        pass
+    except Exception as e:  # a broken third-party plugin must not break `sphfoam --help`
+        print(f"Warning: a plugin's sphfoam_add_cli_options hook failed, its commands are missing: {e!r}",
+              file=sys.stderr)
     return p
 
 

@@ -20,7 +20,19 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .config.models import BoxWall, ParticleDict, PolylineWall
+from .errors import CaseError
 from .particles import DUMMY, FLUID, WALL, ParticleSet
+
+# A run holds about 30 pairs per particle with some ten arrays of 8 bytes each
+# (pair geometry, kernel values and gradients, the PPE matrix): 2-3 kB per
+# particle, so 10 million particles need some 25 GB.
+MAX_FLUID_PARTICLES = 10_000_000
+
+
+def fluid_lattice_count(pd: ParticleDict) -> int:
+    """Lattice points of the fluid blocks before the walls' clearance removes any."""
+    return sum((int(round((b.max[0] - b.min[0]) / pd.d0)) + 1) * (int(round((b.max[1] - b.min[1]) / pd.d0)) + 1)
+               for b in pd.fluid.values())
 
 
 def _polyline_particles(points, d0, layers, side):
@@ -118,6 +130,11 @@ def build_particles(pd: ParticleDict, rho0: float, kernel) -> ParticleSet:
     """All particles of ``particleDict``. Walls with a ``motion`` form moving
     bodies 0, 1, ... in their order in the dictionary (``ParticleSet.body``)."""
     d0 = pd.d0
+    n_lattice = fluid_lattice_count(pd)
+    if n_lattice > MAX_FLUID_PARTICLES:
+        raise CaseError("system/particleDict", "d0",
+                        f"d0 = {d0:g} m fills the fluid blocks with about {n_lattice:.3g} particles, more than "
+                        f"{MAX_FLUID_PARTICLES:.0e} (2-3 kB each in a run); choose a larger d0")
     static = [w for w in pd.walls.values() if w.motion is None]
     moving = [w for w in pd.walls.values() if w.motion is not None]
     B, bkind, segs = _group(static, d0)
@@ -148,6 +165,10 @@ def build_particles(pd: ParticleDict, rho0: float, kernel) -> ParticleSet:
         F, U = F[ok], U[ok]
     keep = _dedupe(F, 0.5 * d0)
     F, U = F[keep], U[keep]
+    if len(F) == 0:
+        raise CaseError("system/particleDict", "fluid",
+                        f"no fluid particle: {n_lattice} lattice point(s) of spacing d0 = {d0:g} m in the fluid "
+                        f"blocks, none farther than wallClearanceByD0 d0 from a wall and on its fluid side")
     if pd.jitterByD0 > 0.0:
         F = F + np.random.default_rng(pd.seed).uniform(-1.0, 1.0, F.shape) * pd.jitterByD0 * d0
 

@@ -180,13 +180,18 @@ class BoundaryMotion(Plugin):
 class FunctionObject(Plugin):
     """Run-time post-processing, as OpenFOAM's function objects: probes, gauges.
 
-    ``start(run)`` once after set-up, ``execute(run)`` after every accepted time
-    step, ``end(run)`` at the end (also after a failure)."""
+    ``check(ps)`` on the built particles before anything is written (``sphfoam
+    check`` calls it too; raise ``CaseError`` for a setting the particles cannot
+    serve), ``start(run)`` once after set-up, ``execute(run)`` after every
+    accepted time step, ``end(run)`` at the end (also after a failure)."""
     category = "functionObject"
 
     def __init__(self, settings, setup, name: str = ""):
         super().__init__(settings, setup)
         self.name = name
+
+    def check(self, ps) -> None:
+        pass
 
     def start(self, run) -> None:
         pass

@@ -29,7 +29,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .config.case import Case
-from .errors import RunFailure
+from .errors import CaseError, RunFailure
 from .geometry import build_particles
 from .io.pvd import write_pvd
 from .io.vtu import read_vtu, write_vtu
@@ -218,9 +218,15 @@ def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
     if ctl.startFrom == "latestTime":
         dirs = list_time_dirs(case.path)
         if dirs:
-            t_dir, d = dirs[-1]
+            _, d = dirs[-1]
             missing = []
-            ps, t, step = read_state(d / STATE_FILE, missing)
+            try:
+                ps, t, step = read_state(d / STATE_FILE, missing)
+            except Exception as e:   # a truncated or foreign file: name it, never a traceback
+                raise CaseError(f"{d.name}/{STATE_FILE}", None,
+                                f"cannot read the restart state of the latest time directory ({e}); "
+                                f"remove that directory to restart from the one before, or set "
+                                f"startFrom startTime in system/controlDict") from e
             log(f"Restarting from time directory {d.name} (t = {t:.9g} s, step {step})")
             if "freeSurface" in missing:
                 log(f"  {d.name}/{STATE_FILE} has no freeSurface field: every particle starts as not free "
@@ -229,6 +235,12 @@ def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
         log("startFrom latestTime: no time directory yet, starting from the geometry")
     ps = build_particles(case.particle_dict, case.setup.rho0, case.kernel)
     return ps, ctl.startTime, 0
+
+
+def check_function_objects(case: Case, ps: ParticleSet) -> None:
+    """Each function object's ``check`` on the particles (before anything is written)."""
+    for fo in case.function_objects:
+        fo.check(ps)
 
 
 def next_write_time(case: Case, t: float) -> float:
@@ -269,6 +281,7 @@ def _run(case: Case, log: Log, progress: bool | None) -> Run:
     ctl = case.control
     scheme = scheme_from_case(case)
     ps, t, step = initial_state(case, log)
+    check_function_objects(case, ps)
     counts = {k: int((ps.kind == v).sum()) for k, v in (("fluid", FLUID), ("wall", WALL), ("dummy", DUMMY))}
     log(f"Case {case.path}: method {case.method}; {ps.n} particles "
         f"({counts['fluid']} fluid, {counts['wall']} wall, {counts['dummy']} dummy), d0 = {case.setup.d0:g} m")

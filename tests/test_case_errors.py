@@ -34,6 +34,13 @@ CASES = [
      ["system/particleDict", "walls.tank.motion.type", "Unknown boundaryMotion type 'flapWavemaker'", "(pistonWavemaker)"]),
     ("system/particleDict", "dummySide   right;", "dummySide   right; motion { type pistonWavemaker; period 1.7; depth 1; }",
      ["system/particleDict", "walls.tank.motion.waveHeight", "missing"]),
+    ("system/particleDict", "d0      0.04;", "d0      1e-5;",
+     ["system/particleDict", "'d0'", "about 1.08e+10 particles", "choose a larger d0"]),  # (1.04 / 1e-5 + 1)^2
+    ("system/particleDict", "max ($parameters.width $parameters.depth)", "max (0.01 0.01)",
+     ["system/particleDict", "'fluid'", "no fluid particle"]),
+    ("system/controlDict", "probeLocations  ((0.52 0 0));", "probeLocations  ((0.52 0 0) (0.52 0.3 0));",
+     ["system/controlDict", "functions.probes.probeLocations", "(0.52 0.3)", "from the nearest wall particle",
+      "mode interpolated"]),
     ("system/controlDict", "mode            interpolated;\n        fields          (p);",
      "mode            interpolated;\n        fields          (p freeSurface);",
      ["system/controlDict", "functions.probesInside", "freeSurface is a particle flag", "wallParticle"]),
@@ -72,3 +79,49 @@ def test_help_and_plugins_listing(capsys):
     out = capsys.readouterr().out
     assert "alphaByD0" in out and "default 1.0" in out
     assert main(["help", "freeSurface", "nope"]) == 2
+
+
+def test_an_unreadable_restart_file_is_named(copy_case, capsys):
+    """startFrom latestTime with a truncated particles.vtu: one message naming
+    the file and the way out, exit 2, nothing written."""
+    case = copy_case("hydrostatic", {"system/controlDict": [("startFrom       startTime;",
+                                                             "startFrom       latestTime;")]})
+    (case / "0.1").mkdir()
+    (case / "0.1/particles.vtu").write_text("<?xml version='1.0'?><VTKFile>")
+    before = sorted(str(p.relative_to(case)) for p in case.rglob("*"))
+    assert main(["run", str(case)]) == 2
+    err = capsys.readouterr().err
+    for frag in ("0.1/particles.vtu", "cannot read the restart state", "startFrom startTime"):
+        assert frag in err, (frag, err)
+    assert sorted(str(p.relative_to(case)) for p in case.rglob("*")) == before
+
+
+def test_a_plugin_adds_a_command_and_a_broken_one_only_warns(capsys):
+    """The ``sphfoam_add_cli_options`` hook: a plugin's sub-command runs; a
+    plugin whose hook raises leaves the other commands working, with a warning."""
+    from sphfoam.hookspecs import hookimpl
+    from sphfoam.registry import get_plugins
+
+    class Greeter:
+        @hookimpl
+        def sphfoam_add_cli_options(self, subparsers):
+            g = subparsers.add_parser("greet", help="a plugin's command")
+            g.set_defaults(func=lambda args: print("hello from a plugin") or 0)
+
+    class Broken:
+        @hookimpl
+        def sphfoam_add_cli_options(self, subparsers):
+            raise RuntimeError("broken plugin")
+
+    pm = get_plugins().pm
+    for plugin in (Greeter(), Broken()):
+        pm.register(plugin)
+        try:
+            if isinstance(plugin, Greeter):
+                assert main(["greet"]) == 0
+                assert "hello from a plugin" in capsys.readouterr().out
+            else:
+                assert main(["plugins"]) == 0
+                assert "broken plugin" in capsys.readouterr().err
+        finally:
+            pm.unregister(plugin)

@@ -21,6 +21,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 from scipy.spatial import cKDTree
 
+from sphfoam.errors import CaseError
 from sphfoam.interfaces import FunctionObject, PluginSettings
 from sphfoam.io.probefile import ProbeFileWriter
 from sphfoam.particles import FLUID, WALL
@@ -88,19 +89,40 @@ class Probes(FunctionObject):
     summary = "pressure (rho, U) at points: nearest wall particle or Shepard interpolation"
     Settings = ProbesSettings
 
+    def check(self, ps):
+        """mode wallParticle: every location within the kernel support of a wall
+        particle (a sensor sits on a wall; the nearest wall particle of a point
+        in the open would be read silently)."""
+        if self.settings.mode == "wallParticle":
+            self._nearest_walls(ps)
+
+    def _nearest_walls(self, ps):
+        key = f"functions.{self.name}"
+        walls = np.flatnonzero(ps.kind == WALL)
+        if len(walls) == 0:
+            raise CaseError("system/controlDict", f"{key}.mode",
+                            "mode wallParticle needs wall particles and the case has none "
+                            "(system/particleDict walls); use mode interpolated")
+        locations = np.asarray(self.settings.probeLocations, dtype=float)
+        dist, k = cKDTree(ps.x[walls]).query(locations)
+        reach = 2.0 * self.setup.h
+        far = np.flatnonzero(dist > reach)
+        if len(far):
+            a = far[0]
+            raise CaseError("system/controlDict", f"{key}.probeLocations",
+                            f"location ({locations[a, 0]:g} {locations[a, 1]:g}) is {dist[a]:.4g} m from the "
+                            f"nearest wall particle, more than the kernel support 2h = {reach:g} m: a "
+                            f"wallParticle probe sits on a wall (or use mode interpolated)")
+        return walls[k]
+
     def start(self, run):
         s = self.settings
         self.locations = np.asarray(s.probeLocations, dtype=float)
+        if s.mode == "wallParticle":
+            self.index = self._nearest_walls(run.ps)
         folder = run.path / "postProcessing" / self.name / run.start_name
         self.writers = {f: ProbeFileWriter(folder / f, self.locations) for f in s.fields}
         self.next_time = run.t
-        if s.mode == "wallParticle":
-            walls = np.flatnonzero(run.ps.kind == WALL)
-            if len(walls) == 0:
-                raise ValueError(f"functions.{self.name}: mode wallParticle needs wall particles")
-            dist, k = cKDTree(run.ps.x[walls]).query(self.locations)
-            self.index = walls[k]
-            self.distance = dist
         self.sample(run)
 
     def values(self, run, name):

@@ -107,7 +107,8 @@ class Guards(Strict):
 
 class SphSolution(Strict):
     FoamFile: dict | None = None
-    PPE: dict = Field({"solver": "amg"}, description="PPE { solver amg|bicgstab|direct; tolerance 1e-8; maxIter 1000; }")
+    PPE: dict = Field({"solver": "amg"}, description="PPE { solver twoLevelBiCGStab|pcg|amg|bicgstab|direct; "
+                                                       "tolerance; maxIter; } (`sphfoam help linearSolver <type>`)")
     guards: Guards = Guards()
 
 

@@ -319,13 +319,17 @@ def stability_report(plt) -> None:
 MM_A = 2.25 * 0.0254   # Martin & Moyce (1952): column width a, height 2a
 
 
+MM_SENSORS = "((0.5 0.01 0) (0.5 0.02 0) (0.5 0.03 0))"   # sensor A's heights on the 0.5 m tank's wall
+
+
 def martin_moyce_variant(src: Path, dst: Path, d0: float = MM_A / 20, T_end: float = 5.0) -> dict:
     """This case with a Martin & Moyce column (a = 2.25 in, height 2a) in a 0.5 m
     tank, run to T = t sqrt(2g/a) = T_end: the surge front before any impact."""
     t_end = T_end / np.sqrt(2 * 9.81 / MM_A)
     return run_variant(src, dst, {"system/particleDict": {"d0": f"{d0:.6g}", "columnWidth": f"{MM_A:.6g}",
                                                           "columnHeight": f"{2 * MM_A:.6g}", "tankLength": "0.5"},
-                                  "system/controlDict": {"endTime": f"{t_end:.6g}", "writeInterval": f"{t_end:.6g}"}},
+                                  "system/controlDict": {"endTime": f"{t_end:.6g}", "writeInterval": f"{t_end:.6g}",
+                                                         "probeLocations": MM_SENSORS}},
                        label={"method": "CISPH-HS-ASA", "d0": d0, "case": "martinMoyce"})
 
 
