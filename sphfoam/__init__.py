@@ -19,4 +19,6 @@ if "NUMBA_THREADING_LAYER" not in _os.environ:
 
     _numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
-from .hookspecs import hookimpl  # noqa: E402,F401  (for plugin authors)
+from .hookspecs import hookimpl  # noqa: E402  (for plugin authors)
+
+__all__ = ["hookimpl", "__version__"]

@@ -1,7 +1,7 @@
 """Particles from ``system/particleDict``: fluid blocks on a regular lattice of
 spacing d0, walls from polylines or solid boxes with their dummy layers.
 
-Conventions (cases.md §0):
+Conventions (docs/cases.md §0):
 
 * Wall particles sit *on* the wall line, every d0 (segments are divided into
   whole numbers of intervals). Dummy layers are offset by d0, 2d0, ... to the

@@ -35,12 +35,8 @@ class Neighbours:
     w0: float = 0.0  # W(0), the self contribution to density sums
     cache: dict = field(default_factory=dict, repr=False, compare=False)  # per-step results shared by readers
 
-    @property
-    def n_pairs(self) -> int:
-        return len(self.j)
-
     def row_of_pairs(self) -> np.ndarray:
-        """Particle index i of each pair (length n_pairs)."""
+        """Particle index i of each pair (as long as ``j``)."""
         return np.repeat(np.arange(len(self.indptr) - 1), np.diff(self.indptr))
 
     def count_within_support(self, mask: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """The particle set: flat float64/int64 arrays, one entry per particle.
 
-Three kinds of particle (cases.md §0, the Gotoh-group wall layout):
+Three kinds of particle (docs/cases.md §0, the Gotoh-group wall layout):
 
 * ``FLUID``  - moves, carries mass, solved in the PPE.
 * ``WALL``   - one layer on the wall line; fixed, solved in the PPE (it gets a
@@ -20,7 +20,6 @@ import numpy as np
 FLUID = 0
 WALL = 1
 DUMMY = 2
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", DUMMY: "dummy"}
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""Time-step selection (paper §3.2 end; cases.md §0).
+"""Time-step selection (paper §3.2 end; docs/cases.md §0).
 
 * Courant/displacement bound: no particle moves more than ``maxCo * d0`` in the
   prediction step, |u| dt + |a| dt^2 <= maxCo d0, with a = g + viscous

@@ -5,7 +5,7 @@ import numpy as np
 from sphfoam.interfaces import StepState
 from sphfoam.neighbours import attach_kernel, find_neighbours
 from sphfoam.operators.density import density_at, summation_density
-from sphfoam.operators.laplacian import assemble_ppe, laplacian_of
+from sphfoam.operators.laplacian import assemble_ppe
 from sphfoam_plugins.kernels.cubic_spline import CubicSpline
 from sphfoam_plugins.source_terms.density_invariant import DensityInvariantSource
 from sphfoam_plugins.source_terms.higher_order import HigherOrderSource
@@ -25,9 +25,12 @@ def _setup(n=25, jitter=0.0, skin=0.0):
 
 
 def test_laplacian_of_quadratic_field():
+    """The assembled PPE matrix (the solver's, A = -L) applied to a quadratic field."""
     k, x, nbr, m, rho = _setup()
     p = x[:, 0] ** 2 + 2.0 * x[:, 1] ** 2  # lap p = 6
-    lap = laplacian_of(nbr, m, rho, p, eta2=0.01 * (1.2 * D0) ** 2)
+    A, rows = assemble_ppe(nbr, m, rho, np.arange(len(x)), np.ones(len(x), bool), eta2=0.01 * (1.2 * D0) ** 2)
+    assert np.array_equal(rows, np.arange(len(x)))
+    lap = -(A @ p)
     inner = np.all((x > 3 * D0) & (x < 21 * D0), axis=1)
     # Eq. 7 is div(1/rho grad p) = lap p / rho for constant rho; the Shao & Lo eta^2 = 0.01 h^2
     # regularisation biases it by about 1 %, so 2 % is the operator's own accuracy here

@@ -8,6 +8,7 @@ import pytest
 
 from sphfoam.cli import main
 from sphfoam.config.case import load_case
+from sphfoam.config.foamdict import parse_file
 from sphfoam.errors import RunFailure
 from sphfoam.io.probefile import read_probe_file
 from sphfoam.io.pvd import read_pvd
@@ -103,12 +104,16 @@ def test_sinusoidal_source_pressure_follows_design(copy_case):
     (_, a, b), *_ = np.linalg.lstsq(M, p[sel, 0], rcond=None)
     amp = math.hypot(a, b)
     phase = math.degrees(math.atan2(b, a))
-    dt, h, A = 5e-4, 1.04, 23.57
+    schemes = parse_file(case / "system/sphSchemes")["additionalSources"]
+    (source,) = schemes.values()
+    dt, h, A = 5e-4, 1.04, float(source["amplitude"])
     design_amp = RHO0 * h * h * A * math.sin(math.pi * dt / 0.02)
     design_phase = 90.0 - math.degrees(math.pi * dt / 0.02)
     print(f"amplitude {amp:.0f} Pa (design {design_amp:.0f}), phase {phase:.1f} deg (design {design_phase:.1f})")
-    assert abs(design_amp - 2000) < 20
-    assert abs(amp / design_amp - 1) < 0.2      # paper: "about 2000 N/m^2"
+    assert abs(design_amp - 2000) < 20          # the shipped case's A_st is designed for the paper's 2000 Pa
+    # the paper chose A_st for "about 2000 N/m^2" and gives no tolerance: 20 % is
+    # this project's reading of "about", not a figure of the paper
+    assert abs(amp / design_amp - 1) < 0.2
     assert abs(phase - design_phase) < 9.0      # within T_st/40 (one time step) of the design
 
 

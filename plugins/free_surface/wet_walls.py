@@ -18,7 +18,7 @@ fluid neighbours, its nearest fluid particle was 0.98-1.43 d0 away (median
 0.94-0.96 d0 when p > 0); at y = 0.03 m those neighbours averaged 1.07 rho0
 (median), not stretched, while the wall particle read 0.94 rho0
 (tutorials/damBreakHu/README.md).
-The paper does not fix the wall particles' treatment (cases.md, open point 6).
+The paper does not fix the wall particles' treatment (docs/cases.md, open point 6).
 """
 from __future__ import annotations
 

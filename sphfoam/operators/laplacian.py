@@ -77,11 +77,3 @@ def assemble_ppe(nbr, m, rho, link, solve_mask, eta2):
     A.eliminate_zeros()
     return A, rows
 
-
-def laplacian_of(nbr, m, rho, field, eta2):
-    """Eq. 7 applied to a given field at every particle (for tests and diagnostics)."""
-    i = nbr.row_of_pairs()
-    jj = nbr.j
-    dot = nbr.dx * nbr.gx + nbr.dy * nbr.gy
-    a = m[jj] * 8.0 / (rho[i] + rho[jj]) ** 2 * dot / (nbr.r ** 2 + eta2)
-    return np.bincount(i, weights=a * (field[i] - field[jj]), minlength=len(m))

@@ -567,7 +567,7 @@ def report() -> None:
         info = json.loads((run / "summary.json").read_text())
         m, d0 = info["method"], info["d0"]
         imp = impact(run)
-        t, p, wet, t0, window, peaks = imp["t"], imp["p"], imp["wet"], imp["t0"], imp["window"], imp["peaks"]
+        p, wet, t0, window, peaks = imp["p"], imp["wet"], imp["t0"], imp["window"], imp["peaks"]
         traces[(m, d0)] = (imp["tstar"], p / (RHO * G * H_F))
         ms = 1e3 * info["wall_s"] / info["steps"] if info.get("steps") else float("nan")
         y_max = wall_array_max(run, t0)
