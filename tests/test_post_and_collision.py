@@ -144,6 +144,21 @@ def test_a_regenerated_table_keeps_the_rows_of_runs_not_on_disk(tmp_path):
         merge_rows(f, ["| c | 3 |"])
 
 
+def test_a_regenerated_report_keeps_the_sections_of_groups_not_on_disk(tmp_path):
+    from sphfoam.post.tables import merge_sections, section_key
+
+    assert section_key("## CISPH-HS, d0 = 0.005 m, 7 cm shelf: 9 runs") == "CISPH-HS, d0 = 0.005 m, 7 cm shelf"
+    assert section_key("| a | b |") is None
+    f = tmp_path / "e.md"
+    f.write_text("# e\n\nintro\n\n## A, d0 = 1 m: 2 runs\n\n| x |\n\nnote a\n\n## B: 1 runs\n\n| y |\n")
+    sections, kept = merge_sections(f, ["## B: 3 runs\n\n| y2 |\n", "## C: 1 runs\n\n| z |\n"])
+    assert kept == ["A, d0 = 1 m"]
+    assert sections == ["## A, d0 = 1 m: 2 runs\n\n| x |\n\nnote a\n", "## B: 3 runs\n\n| y2 |\n",
+                        "## C: 1 runs\n\n| z |\n"]
+    with pytest.raises(ValueError):
+        merge_sections(f, ["no heading\n"])
+
+
 def test_false_zeros_under_water_count_only_zeros_a_support_below_the_surface():
     from sphfoam.post.signals import false_zeros_under_water
 

@@ -5,7 +5,9 @@ those are only the runs made there (the run folders are not committed). Each
 row therefore starts with its run's name in backticks, and ``merge_rows`` keeps
 the rows already in the file that it does not regenerate (their runs are not
 on disk, or not finished there), so that regenerating a report never silently
-drops an earlier result. A rerun under the same name replaces its row."""
+drops an earlier result. A rerun under the same name replaces its row.
+``merge_sections`` does the same for reports made of ``## key: count``
+sections, one per group of runs."""
 from __future__ import annotations
 
 import re
@@ -36,5 +38,41 @@ def merge_rows(path: Path, rows: list[str]) -> tuple[list[str], list[str]]:
                     raise ValueError(f"{path}: the row of {k} has {line.count('|') - 1} columns, the new rows "
                                      f"{max(columns) - 1}: the table's layout changed (migrate the file first)")
                 kept[k] = line
+    merged = {**kept, **new}
+    return [merged[k] for k in sorted(merged)], sorted(kept)
+
+
+_SECTION = re.compile(r"^## (.+?)(?:: [^:]*)?$")
+
+
+def section_key(heading: str) -> str | None:
+    """The key of a ``## key: count`` section heading (the text before the last
+    ": ", which holds a count that changes), or None for other lines."""
+    m = _SECTION.match(heading)
+    return m.group(1) if m else None
+
+
+def merge_sections(path: Path, sections: list[str]) -> tuple[list[str], list[str]]:
+    """``sections`` (each a text starting with a ``## key: ...`` heading) plus
+    the sections of ``path`` whose key is not among them, sorted by key; the
+    file's preamble (the lines before its first section) is not returned.
+    Returns (sections, the keys kept from the file)."""
+    new = {}
+    for text in sections:
+        k = section_key(text.splitlines()[0])
+        if k is None:
+            raise ValueError("every generated section must start with a '## key: ...' heading")
+        new[k] = text
+    found: dict[str, list[str]] = {}
+    if Path(path).is_file():
+        current = None
+        for line in Path(path).read_text().splitlines():
+            k = section_key(line)
+            if k is not None:
+                current = k
+                found[k] = []
+            if current is not None:
+                found[current].append(line)
+    kept = {k: "\n".join(lines).strip("\n") + "\n" for k, lines in found.items() if k not in new}
     merged = {**kept, **new}
     return [merged[k] for k in sorted(merged)], sorted(kept)
