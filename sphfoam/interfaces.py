@@ -131,11 +131,25 @@ class SolveInfo:
 
 
 class LinearSolver(Plugin):
-    """Solves the assembled PPE A x = b (A: scipy CSR)."""
+    """Solves the assembled PPE A x = b (A: scipy CSR).
+
+    ``sorted_columns``: whether the solver needs A in scipy's canonical form
+    (each row's columns sorted). A solver that reads the CSR arrays itself and
+    sets it False gets a matrix with the same entries, each row in the
+    assembly's own order, without scipy's per-row sort.
+
+    The time step calls ``solve_step`` with the particle index of each unknown,
+    which stays the same from step to step (the unknowns themselves change as
+    particles join and leave the free surface); a solver that keeps something
+    from one step to the next overrides it. By default it is ``solve``."""
     category = "linearSolver"
+    sorted_columns: ClassVar[bool] = True
 
     def solve(self, A, b: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, SolveInfo]:
         raise NotImplementedError
+
+    def solve_step(self, A, b: np.ndarray, x0: np.ndarray, particles: np.ndarray) -> tuple[np.ndarray, SolveInfo]:
+        return self.solve(A, b, x0)
 
 
 class ParticleShifting(Plugin):

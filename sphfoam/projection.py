@@ -150,9 +150,10 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
         b = b + extra.source(state)
     # 9. PPE
     solve_mask = (ps.kind != DUMMY) & ~fs
-    A, rows = assemble_ppe(nbr, ps.m, rho_star, ps.dummy_wall, solve_mask, scheme.eta2)
+    A, rows = assemble_ppe(nbr, ps.m, rho_star, ps.dummy_wall, solve_mask, scheme.eta2,
+                           sorted_columns=scheme.solver.sorted_columns)
     t3 = clock(); tm["assembly"] = t3 - t2
-    p_rows, info = scheme.solver.solve(A, -b[rows], ps.p[rows])
+    p_rows, info = scheme.solver.solve_step(A, -b[rows], ps.p[rows], rows)
     t4 = clock(); tm["solve"] = t4 - t3
     p = np.zeros(ps.n)
     p[rows] = p_rows

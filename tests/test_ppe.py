@@ -133,3 +133,32 @@ def test_density_relaxation_needs_a_gamma_in_range():
     for bad in ({}, {"gamma": 0}, {"gamma": 1.5}):
         with pytest.raises(pydantic.ValidationError):
             DensityRelaxationSource.Settings(**bad)
+
+
+def test_merged_assembly_is_the_canonical_matrix_in_pair_order():
+    """``sorted_columns=False`` (for solvers that read the CSR arrays): the same
+    entries as scipy's canonical matrix, each column once per row, the diagonal
+    first, no stored zeros; here two rows of particles stand for the row above
+    them, as dummies for their wall particle, so that columns are shared."""
+    k, x, nbr, m, rho = _setup(jitter=0.15)
+    link = np.arange(len(x))
+    low = np.flatnonzero(x[:, 1] < 1.5 * D0)
+    link[low] = low + 2 * 25                       # two lattice rows up (n = 25 per row)
+    solve = (x[:, 1] >= 1.5 * D0) & (x[:, 1] < 22.5 * D0)
+    eta2 = 0.01 * (1.2 * D0) ** 2
+    A, rows = assemble_ppe(nbr, m, rho, link, solve, eta2)
+    B, rows_b = assemble_ppe(nbr, m, rho, link, solve, eta2, sorted_columns=False)
+    assert np.array_equal(rows, rows_b) and A.nnz == B.nnz
+    assert abs(A - B).max() <= 1e-14 * abs(A).max()
+    for r in range(B.shape[0]):
+        cols = B.indices[B.indptr[r]:B.indptr[r + 1]]
+        assert cols[0] == r and len(set(cols.tolist())) == len(cols)
+    assert np.all(B.data != 0.0)
+    unknown = np.full(len(x), -1)
+    unknown[rows] = np.arange(len(rows))
+    shared = 0
+    for i in rows:                                 # rows where two pairs land in one column
+        c = unknown[link[nbr.j[nbr.indptr[i]:nbr.indptr[i + 1]]]]
+        c = c[c >= 0]
+        shared += len(c) > len(set(c.tolist()))
+    assert shared > 0

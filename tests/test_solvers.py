@@ -144,3 +144,32 @@ def test_two_level_solve_from_numba_cache_in_a_fresh_process(tmp_path):
     for step in ("matvec", "solve", "solve"):   # the inner kernel cached, the loop compiled, the loop loaded
         out = subprocess.run([sys.executable, "-c", FRESH_SOLVE, step], env=env, capture_output=True, text=True)
         assert out.returncode == 0, (step, out.returncode, out.stderr[-2000:])
+
+
+def test_two_level_coarse_reuse_follows_the_particles_and_refactors_on_time(monkeypatch):
+    """coarseReuse 3: the first step aggregates and factorises; the next two
+    reuse both, also when an unknown is new (it joins its strongest neighbour's
+    aggregate) and one has left; the fourth factorises again. Every step meets
+    the tolerance."""
+    import sphfoam_plugins.linear_solvers.two_level as TL
+
+    calls = []
+    real = TL.coarse_factors
+    monkeypatch.setattr(TL, "coarse_factors", lambda *a: calls.append(1) or real(*a))
+    k, x, nbr, m, rho = _setup(n=30, jitter=0.15)
+    eta2 = 0.01 * (1.2 * D0) ** 2
+    top = x[:, 1] > 27.5 * D0
+    solver = TL.TwoLevelBiCGStab(TL.TwoLevelSettings(tolerance=1e-8, coarseReuse=3), setup_ctx(D0))
+    masks = [~top, ~top, ~top, ~top]
+    masks[1] = masks[1].copy()
+    masks[1][np.flatnonzero(top)[:3]] = True        # three unknowns new to the PPE
+    masks[1][5] = False                             # one gone (a new free-surface particle)
+    counts = []
+    for step, mask in enumerate(masks):
+        A, rows = assemble_ppe(nbr, m, rho, np.arange(len(x)), mask, eta2, sorted_columns=False)
+        b = np.random.default_rng(step).normal(size=A.shape[0])
+        xs, info = solver.solve_step(A, b, np.zeros_like(b), rows)
+        assert info.converged and info.solver == "twoLevelBiCGStab"
+        assert np.linalg.norm(b - A @ xs) <= 1e-8 * np.linalg.norm(b) * (1 + 1e-6)
+        counts.append(len(calls))
+    assert counts == [1, 1, 1, 2], counts

@@ -29,7 +29,7 @@ from sphfoam.interfaces import LinearSolver, SolveInfo
 from .base import IterativeSettings
 from .cg_kernel import csr_arrays, jacobi_pcg
 from .krylov import bicgstab_fallback
-from .two_level_kernel import galerkin_coarse, strong_aggregates, two_level_bicgstab
+from .two_level_kernel import follow_aggregates, galerkin_coarse, strong_aggregates, two_level_bicgstab
 
 
 class TwoLevelSettings(IterativeSettings):
@@ -37,6 +37,9 @@ class TwoLevelSettings(IterativeSettings):
     strength: float = Field(0.25, ge=0, le=1, json_schema_extra={"units": "-"},
                             description="a link i-j is strong when |a_ij| >= strength max_k |a_ik|; "
                                         "aggregates grow over strong links (0: all links, larger aggregates)")
+    coarseReuse: int = Field(1, ge=1, le=100, json_schema_extra={"units": "steps"},
+                             description="time steps one aggregation and coarse factorisation serve (1: new "
+                                         "ones every step); in between, the aggregates follow their particles")
 
 
 def coarse_factors(indptr, indices, data, agg, nc):
@@ -50,11 +53,28 @@ def coarse_factors(indptr, indices, data, agg, nc):
 
 
 class TwoLevelBiCGStab(LinearSolver):
+    """Reads the CSR arrays itself, so the assembly leaves each row's columns in
+    pair order (``sorted_columns``). With ``coarseReuse`` N > 1, ``solve_step``
+    keeps the aggregates (per particle) and the coarse factors for N steps: an
+    unknown new to the PPE joins the aggregate of its strongest neighbour in
+    one (``follow_aggregates``); the preconditioner then stands for a slightly
+    older matrix, which costs iterations, not accuracy (the same stopping rule)."""
     type_name = "twoLevelBiCGStab"
     summary = "BiCGStab, Jacobi + aggregation coarse-grid preconditioner (numba + SuperLU)"
     Settings = TwoLevelSettings
+    sorted_columns = False
+
+    def __init__(self, settings, setup):
+        super().__init__(settings, setup)
+        self._kept = None          # (aggregate of each particle, nc, factors, steps served)
 
     def solve(self, A, b, x0):
+        return self._solve(A, b, x0, None)
+
+    def solve_step(self, A, b, x0, particles):
+        return self._solve(A, b, x0, particles if self.settings.coarseReuse > 1 else None)
+
+    def _solve(self, A, b, x0, particles):
         if A.shape[0] == 0:
             return np.zeros(0), SolveInfo(0, 0.0, True, self.type_name)
         s = self.settings
@@ -62,11 +82,32 @@ class TwoLevelBiCGStab(LinearSolver):
         arrays = csr_arrays(A)
         b = np.ascontiguousarray(b, dtype=np.float64)
         x0 = np.ascontiguousarray(x0, dtype=np.float64)
-        agg, nc = strong_aggregates(*arrays, s.strength)
-        try:
-            factors = coarse_factors(*arrays, agg, nc)
-        except RuntimeError:          # SuperLU: "Factor is exactly singular"
-            x, iters, _ = jacobi_pcg(*arrays, b, x0, s.tolerance, s.maxIter)
-            return bicgstab_fallback(A, b, x, iters, s, "pcg")
+        coarse = self._reused(arrays, particles)
+        if coarse is None:
+            agg, nc = strong_aggregates(*arrays, s.strength)
+            try:
+                factors = coarse_factors(*arrays, agg, nc)
+            except RuntimeError:          # SuperLU: "Factor is exactly singular"
+                self._kept = None
+                x, iters, _ = jacobi_pcg(*arrays, b, x0, s.tolerance, s.maxIter)
+                return bicgstab_fallback(A, b, x, iters, s, "pcg")
+            if particles is not None:
+                by_particle = np.full(int(particles.max()) + 1, -1, dtype=np.int64)
+                by_particle[particles] = agg
+                self._kept = [by_particle, nc, factors, 1]
+        else:
+            agg, factors = coarse
         x, iters, _ = two_level_bicgstab(*arrays, b, x0, agg, factors, s.tolerance, s.maxIter)
         return bicgstab_fallback(A, b, x, iters, s, self.type_name)
+
+    def _reused(self, arrays, particles):
+        """(aggregate of each unknown, factors) from an earlier step, or None
+        when a new aggregation is due (or an unknown has no aggregated neighbour)."""
+        if particles is None or self._kept is None or self._kept[3] >= self.settings.coarseReuse:
+            return None
+        by_particle, nc, factors, served = self._kept
+        agg = follow_aggregates(*arrays, by_particle, np.ascontiguousarray(particles, dtype=np.int64))
+        if agg is None:
+            return None
+        self._kept[3] = served + 1
+        return agg, factors

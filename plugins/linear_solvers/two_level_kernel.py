@@ -75,6 +75,36 @@ def strong_aggregates(indptr, indices, data, theta):
 
 
 @nb.njit(cache=True)
+def _follow(indptr, indices, data, by_particle, particles, agg):
+    n = particles.shape[0]
+    missing = 0
+    for i in range(n):
+        q = particles[i]
+        agg[i] = by_particle[q] if q < by_particle.shape[0] else -1
+    for i in range(n):                      # new unknowns: the strongest aggregated neighbour's
+        if agg[i] >= 0:
+            continue
+        best, to = -1.0, -1
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if j != i and agg[j] >= 0 and abs(data[k]) > best:
+                best, to = abs(data[k]), agg[j]
+        agg[i] = to
+        if to < 0:
+            missing += 1
+    return missing
+
+
+def follow_aggregates(indptr, indices, data, by_particle, particles):
+    """The aggregate of each unknown from an earlier aggregation (``by_particle``:
+    the aggregate of each particle index, -1 where it had none): its own, or,
+    for an unknown that was not in that PPE, its strongest neighbour's (as the
+    second pass of ``strong_aggregates``). None if an unknown has neither."""
+    agg = np.empty(particles.shape[0], dtype=np.int64)
+    return None if _follow(indptr, indices, data, by_particle, particles, agg) else agg
+
+
+@nb.njit(cache=True)
 def galerkin_coarse(indptr, indices, data, agg, nc):
     """E = Z^T A Z as CSR arrays (indptr, indices, data): entry (a, b) is the sum
     of a_ij over i in aggregate a and j in aggregate b."""
