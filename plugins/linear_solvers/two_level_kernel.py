@@ -29,6 +29,17 @@ def _strongest(indptr, indices, data, i):
 
 
 @nb.njit(cache=True)
+def _strongest_aggregate(indptr, indices, data, agg, i):
+    """The aggregate of i's most strongly coupled neighbour that has one (-1: none)."""
+    best, to = -1.0, -1
+    for k in range(indptr[i], indptr[i + 1]):
+        j = indices[k]
+        if j != i and agg[j] >= 0 and abs(data[k]) > best:
+            best, to = abs(data[k]), agg[j]
+    return to
+
+
+@nb.njit(cache=True)
 def strong_aggregates(indptr, indices, data, theta):
     """Greedy aggregation over strong links (|a_ij| >= theta max_k |a_ik|, k != i).
 
@@ -58,15 +69,8 @@ def strong_aggregates(indptr, indices, data, theta):
                 agg[j] = nc
         nc += 1
     for i in range(n):
-        if agg[i] >= 0:
-            continue
-        best, to = -1.0, -1
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if j != i and agg[j] >= 0 and abs(data[k]) > best:
-                best, to = abs(data[k]), agg[j]
-        if to >= 0:
-            agg[i] = to
+        if agg[i] < 0:
+            agg[i] = _strongest_aggregate(indptr, indices, data, agg, i)
     for i in range(n):
         if agg[i] < 0:
             agg[i] = nc
@@ -82,16 +86,9 @@ def _follow(indptr, indices, data, by_particle, particles, agg):
         q = particles[i]
         agg[i] = by_particle[q] if q < by_particle.shape[0] else -1
     for i in range(n):                      # new unknowns: the strongest aggregated neighbour's
-        if agg[i] >= 0:
-            continue
-        best, to = -1.0, -1
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if j != i and agg[j] >= 0 and abs(data[k]) > best:
-                best, to = abs(data[k]), agg[j]
-        agg[i] = to
-        if to < 0:
-            missing += 1
+        if agg[i] < 0:
+            agg[i] = _strongest_aggregate(indptr, indices, data, agg, i)
+            missing += agg[i] < 0
     return missing
 
 

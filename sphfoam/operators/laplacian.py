@@ -26,6 +26,17 @@ def _row_counts(indptr, unknown, rows):
     return counts
 
 
+@nb.njit(cache=True, inline="always")
+def _eq7(k, i, jj, dx, dy, r, gx, gy, m, rho, eta2):
+    """Eq. 7's coefficient of pair k (i, jj), m_j 8/(rho_i+rho_j)^2
+    (r_ij . grad_i W_ij)/(|r_ij|^2 + eta^2) (<= 0); exactly 0 when
+    r_ij . grad_i W_ij is (a pair outside the kernel's support)."""
+    dot = dx[k] * gx[k] + dy[k] * gy[k]
+    if dot == 0.0:
+        return 0.0
+    return m[jj] * 8.0 / (rho[i] + rho[jj]) ** 2 * dot / (r[k] * r[k] + eta2)
+
+
 @nb.njit(cache=True, parallel=True)
 def _fill(indptr, j, dx, dy, r, gx, gy, m, rho, link, unknown, rows, eta2, rowptr, cols, vals):
     nrow = rows.shape[0]
@@ -39,14 +50,12 @@ def _fill(indptr, j, dx, dy, r, gx, gy, m, rho, link, unknown, rows, eta2, rowpt
         for k in range(indptr[i], indptr[i + 1]):
             jj = j[k]
             kk = link[jj]
-            dot = dx[k] * gx[k] + dy[k] * gy[k]
-            if kk == i or dot == 0.0:
+            a = _eq7(k, i, jj, dx, dy, r, gx, gy, m, rho, eta2)
+            if kk == i or a == 0.0:
                 cols[p] = r_
                 vals[p] = 0.0
                 p += 1
                 continue
-            # Eq. 7: m_j 8/(rho_i+rho_j)^2 (r_ij . grad_i W_ij)/(|r_ij|^2 + eta^2)  (<= 0)
-            a = m[jj] * 8.0 / (rho[i] + rho[jj]) ** 2 * dot / (r[k] * r[k] + eta2)
             diag -= a
             col = unknown[kk]
             if col >= 0:
@@ -84,11 +93,9 @@ def _fill_merged(indptr, j, dx, dy, r, gx, gy, m, rho, link, unknown, rows, eta2
             for k in range(indptr[i], indptr[i + 1]):
                 jj = j[k]
                 kk = link[jj]
-                dot = dx[k] * gx[k] + dy[k] * gy[k]
-                if kk == i or dot == 0.0:
+                a = _eq7(k, i, jj, dx, dy, r, gx, gy, m, rho, eta2)
+                if kk == i or a == 0.0:
                     continue
-                # Eq. 7, as in _fill
-                a = m[jj] * 8.0 / (rho[i] + rho[jj]) ** 2 * dot / (r[k] * r[k] + eta2)
                 diag -= a
                 col = unknown[kk]
                 if col < 0:

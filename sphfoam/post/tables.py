@@ -76,3 +76,14 @@ def merge_sections(path: Path, sections: list[str]) -> tuple[list[str], list[str
     kept = {k: "\n".join(lines).strip("\n") + "\n" for k, lines in found.items() if k not in new}
     merged = {**kept, **new}
     return [merged[k] for k in sorted(merged)], sorted(kept)
+
+
+def write_sections(path: Path, head: list[str], sections: list[str]) -> None:
+    """Write ``head`` and the merge of ``sections`` with the file's own
+    (``merge_sections``) to ``path``, print it, and name the sections kept."""
+    merged, kept = merge_sections(path, sections)
+    text = "\n".join(head) + "\n" + "\n".join(merged)
+    Path(path).write_text(text)
+    print(text)
+    if kept:
+        print(f"kept from the file (runs not on this disk): {'; '.join(kept)}")

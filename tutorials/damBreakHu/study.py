@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from sphfoam.particles import FLUID, WALL
-from sphfoam.post.tables import merge_sections
+from sphfoam.post.tables import write_sections
 from sphfoam.post.variants import (add_ensemble_commands, add_variant_options, check_variant_options,
                                    completed_members, scheme_variant, variant_options, run_members, run_variant, variant_tag)
 
@@ -492,12 +492,7 @@ def ensemble_report() -> None:
                   "|---|---|---|"]
         lines += [f"| {y:g} | {a} / {b} | {c} / {d} |" for y, (a, b, c, d) in zip(ys, fz)]
         sections.append("\n".join(lines) + "\n")
-    merged, kept = merge_sections(RESULTS / "ensemble.md", sections)
-    text = "\n".join(head) + "\n" + "\n".join(merged)
-    (RESULTS / "ensemble.md").write_text(text)
-    print(text)
-    if kept:
-        print(f"kept from the file (runs not on this disk): {len(kept)} sections")
+    write_sections(RESULTS / "ensemble.md", head, sections)
 
 
 def main() -> None:

@@ -31,7 +31,7 @@ import numpy as np
 
 from sphfoam.io.probefile import read_probe_file
 from sphfoam.post.signals import false_zeros, false_zeros_under_water, submerged_samples
-from sphfoam.post.tables import merge_rows, merge_sections
+from sphfoam.post.tables import merge_rows, write_sections
 from sphfoam.post.variants import (add_ensemble_commands, add_variant_options, check_variant_options,
                                    completed_members, scheme_variant, variant_options, run_members, run_variant, set_entry)
 
@@ -568,12 +568,7 @@ def ensemble_report() -> None:
         within = int(np.sum(np.abs(pk[:, 2] / EXP["P3"] - 1) <= 0.2))
         sec.append(f"\nP3 within 20 % of {EXP['P3']} in {within} of {len(pk)} runs.")
         sections.append("\n".join(sec) + "\n")
-    merged, kept = merge_sections(RESULTS / "ensemble.md", sections)
-    text = "\n".join(lines) + "\n" + "\n".join(merged)
-    (RESULTS / "ensemble.md").write_text(text)
-    print(text)
-    if kept:
-        print(f"kept from the file (runs not on this disk): {'; '.join(kept)}")
+    write_sections(RESULTS / "ensemble.md", lines, sections)
 
 
 def report() -> None:
