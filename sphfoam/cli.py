@@ -138,10 +138,16 @@ def build_parser() -> argparse.ArgumentParser:
     try:
         from .registry import get_plugins
 
-        get_plugins().pm.hook.sphfoam_add_cli_options(subparsers=sub)
-    except Exception as e:  # a broken third-party plugin must not break `sphfoam --help`
-        print(f"Warning: a plugin's sphfoam_add_cli_options hook failed, its commands are missing: {e!r}",
-              file=sys.stderr)
+        impls = get_plugins().pm.hook.sphfoam_add_cli_options.get_hookimpls()
+    except Exception as e:  # a plugin that fails to load must not break `sphfoam --help`
+        print(f"Warning: plugins could not be loaded, their commands are missing: {e!r}", file=sys.stderr)
+        impls = []
+    for impl in impls:      # one at a time: a broken plugin costs only its own commands
+        try:
+            impl.function(subparsers=sub)
+        except Exception as e:
+            print(f"Warning: plugin {impl.plugin_name!r}: its sphfoam_add_cli_options hook failed, its "
+                  f"commands are missing: {e!r}", file=sys.stderr)
     return p
 
 

@@ -135,13 +135,19 @@ class LinearSolver(Plugin):
 
     ``sorted_columns``: whether the solver needs A in scipy's canonical form
     (each row's columns sorted). A solver that reads the CSR arrays itself and
-    sets it False gets a matrix with the same entries, each row in the
-    assembly's own order, without scipy's per-row sort.
+    sets it False gets a matrix with the same entries (up to rounding where a
+    wall particle and its dummies share a column: their terms are summed in
+    another order), each row in the assembly's own order, without scipy's
+    per-row sort.
 
     The time step calls ``solve_step`` with the particle index of each unknown,
     which stays the same from step to step (the unknowns themselves change as
     particles join and leave the free surface); a solver that keeps something
-    from one step to the next overrides it. By default it is ``solve``."""
+    from one step to the next overrides it, and ``reset``, which the runner
+    calls after its warm-up step and after every time directory it writes, so
+    that a run restarted from a time directory repeats the uninterrupted run
+    step for step. By default ``solve_step`` is ``solve`` and ``reset`` does
+    nothing; the time step also takes a solver that has only ``solve``."""
     category = "linearSolver"
     sorted_columns: ClassVar[bool] = True
 
@@ -150,6 +156,9 @@ class LinearSolver(Plugin):
 
     def solve_step(self, A, b: np.ndarray, x0: np.ndarray, particles: np.ndarray) -> tuple[np.ndarray, SolveInfo]:
         return self.solve(A, b, x0)
+
+    def reset(self) -> None:
+        pass
 
 
 class ParticleShifting(Plugin):
@@ -194,9 +203,9 @@ class BoundaryMotion(Plugin):
 class FunctionObject(Plugin):
     """Run-time post-processing, as OpenFOAM's function objects: probes, gauges.
 
-    ``check(ps)`` on the built particles before anything is written (``sphfoam
-    check`` calls it too; raise ``CaseError`` for a setting the particles cannot
-    serve), ``start(run)`` once after set-up, ``execute(run)`` after every
+    ``check(ps, case)`` on the built particles before anything is written
+    (``sphfoam check`` calls it too; raise ``CaseError`` for a setting the
+    particles cannot serve), ``start(run)`` once after set-up, ``execute(run)`` after every
     accepted time step, ``end(run)`` at the end (also after a failure)."""
     category = "functionObject"
 
@@ -204,7 +213,7 @@ class FunctionObject(Plugin):
         super().__init__(settings, setup)
         self.name = name
 
-    def check(self, ps) -> None:
+    def check(self, ps, case) -> None:
         pass
 
     def start(self, run) -> None:

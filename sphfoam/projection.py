@@ -150,10 +150,14 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
         b = b + extra.source(state)
     # 9. PPE
     solve_mask = (ps.kind != DUMMY) & ~fs
+    solver = scheme.solver
     A, rows = assemble_ppe(nbr, ps.m, rho_star, ps.dummy_wall, solve_mask, scheme.eta2,
-                           sorted_columns=scheme.solver.sorted_columns)
+                           sorted_columns=getattr(solver, "sorted_columns", True))
     t3 = clock(); tm["assembly"] = t3 - t2
-    p_rows, info = scheme.solver.solve_step(A, -b[rows], ps.p[rows], rows)
+    if hasattr(solver, "solve_step"):
+        p_rows, info = solver.solve_step(A, -b[rows], ps.p[rows], rows)
+    else:                            # a solver with only solve() (LinearSolver's contract)
+        p_rows, info = solver.solve(A, -b[rows], ps.p[rows])
     t4 = clock(); tm["solve"] = t4 - t3
     p = np.zeros(ps.n)
     p[rows] = p_rows

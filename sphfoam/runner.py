@@ -240,7 +240,17 @@ def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
 def check_function_objects(case: Case, ps: ParticleSet) -> None:
     """Each function object's ``check`` on the particles (before anything is written)."""
     for fo in case.function_objects:
-        fo.check(ps)
+        if hasattr(fo, "check"):
+            fo.check(ps, case)
+
+
+def restart_point(scheme: Scheme) -> None:
+    """Let the solver forget what it kept from earlier steps (``LinearSolver.reset``):
+    called after the warm-up step and after each time directory is written, so
+    that a restart from that directory repeats the uninterrupted run."""
+    reset = getattr(scheme.solver, "reset", None)
+    if reset is not None:
+        reset()
 
 
 def next_write_time(case: Case, t: float) -> float:
@@ -300,6 +310,7 @@ def _run(case: Case, log: Log, progress: bool | None) -> Run:
     log("Compiling kernels (first run only; cached afterwards) ...")
     tc = time.perf_counter()
     advance(ps.copy(), t, scheme, dt_cap=ctl.deltaT, fixed_dt=None if ctl.adjustTimeStep else ctl.deltaT)
+    restart_point(scheme)
     log(f"  ready in {time.perf_counter() - tc:.2f} s")
     if step == 0 and not (case.path / time_name(t, ctl.timePrecision) / STATE_FILE).exists():
         writer.write(run)
@@ -353,6 +364,7 @@ def _run(case: Case, log: Log, progress: bool | None) -> Run:
             due_time = t >= t_write - 1e-9 * max(1.0, t_write)
             if due_step or due_time:
                 writer.write(run)
+                restart_point(scheme)
             if due_time:
                 t_write = next_write_time(case, t)
             if bar is not None:

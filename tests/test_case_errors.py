@@ -114,14 +114,15 @@ def test_a_plugin_adds_a_command_and_a_broken_one_only_warns(capsys):
             raise RuntimeError("broken plugin")
 
     pm = get_plugins().pm
-    for plugin in (Greeter(), Broken()):
+    plugins = (Greeter(), Broken())
+    for plugin in plugins:
         pm.register(plugin)
-        try:
-            if isinstance(plugin, Greeter):
-                assert main(["greet"]) == 0
-                assert "hello from a plugin" in capsys.readouterr().out
-            else:
-                assert main(["plugins"]) == 0
-                assert "broken plugin" in capsys.readouterr().err
-        finally:
+    try:
+        assert main(["greet"]) == 0                    # the healthy plugin keeps its command
+        captured = capsys.readouterr()
+        assert "hello from a plugin" in captured.out
+        assert "broken plugin" in captured.err and "Warning" in captured.err
+        assert main(["plugins"]) == 0
+    finally:
+        for plugin in plugins:
             pm.unregister(plugin)

@@ -157,6 +157,12 @@ def test_a_regenerated_report_keeps_the_sections_of_groups_not_on_disk(tmp_path)
                         "## C: 1 runs\n\n| z |\n"]
     with pytest.raises(ValueError):
         merge_sections(f, ["no heading\n"])
+    assert section_key("## A: 3 runs, t = 0.1: 0.2") == "A: 3 runs, t = 0.1"   # the last ": " splits
+    with pytest.raises(ValueError):
+        merge_sections(f, ["## B: 1\n", "## B: 2\n"])
+    f.write_text("## A: 1\n\n## A: 2\n")
+    with pytest.raises(ValueError):
+        merge_sections(f, [])
 
 
 def test_false_zeros_under_water_count_only_zeros_a_support_below_the_surface():

@@ -117,13 +117,18 @@ def test_sinusoidal_source_pressure_follows_design(copy_case):
     assert abs(phase - design_phase) < 9.0      # within T_st/40 (one time step) of the design
 
 
-def test_restart_from_latest_time_matches_uninterrupted_run(copy_case):
+@pytest.mark.parametrize("solver", ["direct", "twoLevelBiCGStab; coarseReuse 4"])
+def test_restart_from_latest_time_matches_uninterrupted_run(copy_case, solver):
+    """To the last bit, also with a solver that keeps its coarse grid from step
+    to step (coarseReuse: the runner resets it at every time directory written)."""
+    sol = {"system/sphSolution": [("solver      direct;", f"solver {solver};")]}
     edits = {"system/controlDict": [("endTime         2.0;", "endTime 0.02;"),
-                                    ("writeInterval   0.1;", "writeInterval 0.01;")]}
+                                    ("writeInterval   0.1;", "writeInterval 0.01;")], **sol}
     full = copy_case("hydrostatic", edits)
     _run(full)
     part = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.01;"),
-                                                            ("writeInterval   0.1;", "writeInterval 0.01;")]},
+                                                            ("writeInterval   0.1;", "writeInterval 0.01;")],
+                                     **sol},
                      dest="part")
     _run(part)
     ctl = part / "system/controlDict"

@@ -89,14 +89,14 @@ class Probes(FunctionObject):
     summary = "pressure (rho, U) at points: nearest wall particle or Shepard interpolation"
     Settings = ProbesSettings
 
-    def check(self, ps):
+    def check(self, ps, case):
         """mode wallParticle: every location within the kernel support of a wall
         particle (a sensor sits on a wall; the nearest wall particle of a point
         in the open would be read silently)."""
         if self.settings.mode == "wallParticle":
-            self._nearest_walls(ps)
+            self._nearest_walls(ps, case.kernel.support)
 
-    def _nearest_walls(self, ps):
+    def _nearest_walls(self, ps, reach):
         key = f"functions.{self.name}"
         walls = np.flatnonzero(ps.kind == WALL)
         if len(walls) == 0:
@@ -105,13 +105,12 @@ class Probes(FunctionObject):
                             "(system/particleDict walls); use mode interpolated")
         locations = np.asarray(self.settings.probeLocations, dtype=float)
         dist, k = cKDTree(ps.x[walls]).query(locations)
-        reach = 2.0 * self.setup.h
         far = np.flatnonzero(dist > reach)
         if len(far):
             a = far[0]
             raise CaseError("system/controlDict", f"{key}.probeLocations",
                             f"location ({locations[a, 0]:g} {locations[a, 1]:g}) is {dist[a]:.4g} m from the "
-                            f"nearest wall particle, more than the kernel support 2h = {reach:g} m: a "
+                            f"nearest wall particle, more than the kernel support {reach:g} m: a "
                             f"wallParticle probe sits on a wall (or use mode interpolated)")
         return walls[k]
 
@@ -119,7 +118,7 @@ class Probes(FunctionObject):
         s = self.settings
         self.locations = np.asarray(s.probeLocations, dtype=float)
         if s.mode == "wallParticle":
-            self.index = self._nearest_walls(run.ps)
+            self.index = self._nearest_walls(run.ps, run.case.kernel.support)
         folder = run.path / "postProcessing" / self.name / run.start_name
         self.writers = {f: ProbeFileWriter(folder / f, self.locations) for f in s.fields}
         self.next_time = run.t

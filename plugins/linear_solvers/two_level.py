@@ -56,9 +56,11 @@ class TwoLevelBiCGStab(LinearSolver):
     """Reads the CSR arrays itself, so the assembly leaves each row's columns in
     pair order (``sorted_columns``). With ``coarseReuse`` N > 1, ``solve_step``
     keeps the aggregates (per particle) and the coarse factors for N steps: an
-    unknown new to the PPE joins the aggregate of its strongest neighbour in
-    one (``follow_aggregates``); the preconditioner then stands for a slightly
-    older matrix, which costs iterations, not accuracy (the same stopping rule)."""
+    unknown new to the PPE joins the aggregate of its strongest neighbour that
+    was in that aggregation (``follow_aggregates``); the preconditioner then
+    stands for a slightly older matrix, which costs iterations, not accuracy
+    (the same stopping rule). The count restarts at every ``reset`` (after each
+    time directory written), so a restarted run repeats the uninterrupted one."""
     type_name = "twoLevelBiCGStab"
     summary = "BiCGStab, Jacobi + aggregation coarse-grid preconditioner (numba + SuperLU)"
     Settings = TwoLevelSettings
@@ -70,6 +72,9 @@ class TwoLevelBiCGStab(LinearSolver):
 
     def solve(self, A, b, x0):
         return self._solve(A, b, x0, None)
+
+    def reset(self):
+        self._kept = None
 
     def solve_step(self, A, b, x0, particles):
         return self._solve(A, b, x0, particles if self.settings.coarseReuse > 1 else None)

@@ -81,22 +81,24 @@ def strong_aggregates(indptr, indices, data, theta):
 @nb.njit(cache=True)
 def _follow(indptr, indices, data, by_particle, particles, agg):
     n = particles.shape[0]
+    old = np.empty(n, dtype=np.int64)
     missing = 0
     for i in range(n):
         q = particles[i]
-        agg[i] = by_particle[q] if q < by_particle.shape[0] else -1
-    for i in range(n):                      # new unknowns: the strongest aggregated neighbour's
-        if agg[i] < 0:
-            agg[i] = _strongest_aggregate(indptr, indices, data, agg, i)
-            missing += agg[i] < 0
+        old[i] = by_particle[q] if q < by_particle.shape[0] else -1
+    for i in range(n):   # a new unknown: its strongest neighbour's, among those aggregated then
+        agg[i] = old[i] if old[i] >= 0 else _strongest_aggregate(indptr, indices, data, old, i)
+        missing += agg[i] < 0
     return missing
 
 
 def follow_aggregates(indptr, indices, data, by_particle, particles):
     """The aggregate of each unknown from an earlier aggregation (``by_particle``:
     the aggregate of each particle index, -1 where it had none): its own, or,
-    for an unknown that was not in that PPE, its strongest neighbour's (as the
-    second pass of ``strong_aggregates``). None if an unknown has neither."""
+    for an unknown that was not in that PPE, that of its strongest neighbour
+    which was (as the second pass of ``strong_aggregates``; never through
+    another new unknown, so aggregates cannot grow in chains). None if an
+    unknown has neither: then a new aggregation is due."""
     agg = np.empty(particles.shape[0], dtype=np.int64)
     return None if _follow(indptr, indices, data, by_particle, particles, agg) else agg
 

@@ -122,11 +122,11 @@ def _fill_merged(indptr, j, dx, dy, r, gx, gy, m, rho, link, unknown, rows, eta2
 @nb.njit(cache=True, parallel=True)
 def _compact(rowptr, cols, vals, length):
     nrow = length.shape[0]
-    indptr = np.empty(nrow + 1, dtype=np.int32)
+    indptr = np.empty(nrow + 1, dtype=np.int64)
     indptr[0] = 0
     for r_ in range(nrow):
         indptr[r_ + 1] = indptr[r_] + length[r_]
-    indices = np.empty(indptr[nrow], dtype=np.int32)
+    indices = np.empty(indptr[nrow], dtype=np.int64)
     data = np.empty(indptr[nrow])
     for r_ in nb.prange(nrow):
         src, dst = rowptr[r_], indptr[r_]
@@ -144,7 +144,10 @@ def assemble_ppe(nbr, m, rho, link, solve_mask, eta2, sorted_columns: bool = Tru
     sorts each row); without, each row holds the same columns, the diagonal
     first and the others in pair order, with a shared column's terms summed in
     pair order (``_fill_merged``; no serial sort, for solvers that read the CSR
-    arrays themselves, ``LinearSolver.sorted_columns``)."""
+    arrays themselves, ``LinearSolver.sorted_columns``). The entries are then
+    the same up to rounding: scipy's unstable sort sums a wall particle's and
+    its dummies' terms in another order (about 1 entry in 1700 differs, by at
+    most 1e-16 relative)."""
     rows = np.flatnonzero(solve_mask).astype(np.int64)
     unknown = np.full(len(m), -1, dtype=np.int64)
     unknown[rows] = np.arange(len(rows))

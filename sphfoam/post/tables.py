@@ -42,14 +42,14 @@ def merge_rows(path: Path, rows: list[str]) -> tuple[list[str], list[str]]:
     return [merged[k] for k in sorted(merged)], sorted(kept)
 
 
-_SECTION = re.compile(r"^## (.+?)(?:: [^:]*)?$")
-
-
 def section_key(heading: str) -> str | None:
     """The key of a ``## key: count`` section heading (the text before the last
-    ": ", which holds a count that changes), or None for other lines."""
-    m = _SECTION.match(heading)
-    return m.group(1) if m else None
+    ": ", which holds a count that changes; the whole title if it has none), or
+    None for other lines."""
+    if not heading.startswith("## "):
+        return None
+    key, sep, _ = heading[3:].rpartition(": ")
+    return key if sep else heading[3:]
 
 
 def merge_sections(path: Path, sections: list[str]) -> tuple[list[str], list[str]]:
@@ -62,6 +62,8 @@ def merge_sections(path: Path, sections: list[str]) -> tuple[list[str], list[str
         k = section_key(text.splitlines()[0])
         if k is None:
             raise ValueError("every generated section must start with a '## key: ...' heading")
+        if k in new:
+            raise ValueError(f"two generated sections have the key {k!r}")
         new[k] = text
     found: dict[str, list[str]] = {}
     if Path(path).is_file():
@@ -69,6 +71,8 @@ def merge_sections(path: Path, sections: list[str]) -> tuple[list[str], list[str
         for line in Path(path).read_text().splitlines():
             k = section_key(line)
             if k is not None:
+                if k in found:
+                    raise ValueError(f"{path}: two sections have the key {k!r}")
                 current = k
                 found[k] = []
             if current is not None:
