@@ -68,7 +68,7 @@ class TwoLevelBiCGStab(LinearSolver):
 
     def __init__(self, settings, setup):
         super().__init__(settings, setup)
-        self._kept = None          # (aggregate of each particle, nc, factors, steps served)
+        self._kept = None          # [aggregate of each particle, coarse factors, steps served]
 
     def solve(self, A, b, x0):
         return self._solve(A, b, x0, None)
@@ -99,7 +99,7 @@ class TwoLevelBiCGStab(LinearSolver):
             if particles is not None:
                 by_particle = np.full(int(particles.max()) + 1, -1, dtype=np.int64)
                 by_particle[particles] = agg
-                self._kept = [by_particle, nc, factors, 1]
+                self._kept = [by_particle, factors, 1]
         else:
             agg, factors = coarse
         x, iters, _ = two_level_bicgstab(*arrays, b, x0, agg, factors, s.tolerance, s.maxIter)
@@ -108,11 +108,11 @@ class TwoLevelBiCGStab(LinearSolver):
     def _reused(self, arrays, particles):
         """(aggregate of each unknown, factors) from an earlier step, or None
         when a new aggregation is due (or an unknown has no aggregated neighbour)."""
-        if particles is None or self._kept is None or self._kept[3] >= self.settings.coarseReuse:
+        if particles is None or self._kept is None or self._kept[2] >= self.settings.coarseReuse:
             return None
-        by_particle, nc, factors, served = self._kept
+        by_particle, factors, served = self._kept
         agg = follow_aggregates(*arrays, by_particle, np.ascontiguousarray(particles, dtype=np.int64))
         if agg is None:
             return None
-        self._kept[3] = served + 1
+        self._kept[2] = served + 1
         return agg, factors
