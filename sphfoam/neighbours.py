@@ -9,7 +9,7 @@ time-step bound, so the same pair list also serves the predicted positions r*
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
@@ -33,37 +33,10 @@ class Neighbours:
     gx: np.ndarray = None
     gy: np.ndarray = None
     w0: float = 0.0  # W(0), the self contribution to density sums
-    cache: dict = field(default_factory=dict, repr=False, compare=False)  # per-step results shared by readers
 
     def row_of_pairs(self) -> np.ndarray:
         """Particle index i of each pair (as long as ``j``)."""
         return np.repeat(np.arange(len(self.indptr) - 1), np.diff(self.indptr))
-
-    def count_within_support(self, mask: np.ndarray) -> np.ndarray:
-        """Per particle: how many neighbours j with ``mask[j]`` lie inside the kernel support."""
-        return _count_inside(self.indptr, self.j, self.w, np.ascontiguousarray(mask, dtype=np.bool_))
-
-    def fluid_neighbour_count(self, kind: np.ndarray, fluid_kind: int) -> np.ndarray:
-        """``count_within_support(kind == fluid_kind)``, computed once per pair list
-        (every function object that asks in a step shares it)."""
-        key = ("neighboursOfKind", int(fluid_kind))   # the particle kinds do not change within a step
-        c = self.cache.get(key)
-        if c is None:
-            c = self.cache[key] = self.count_within_support(kind == fluid_kind)
-        return c
-
-
-@nb.njit(cache=True)
-def _count_inside(indptr, j, w, mask):
-    n = indptr.shape[0] - 1
-    out = np.zeros(n, dtype=np.int64)
-    for i in range(n):
-        c = 0
-        for k in range(indptr[i], indptr[i + 1]):
-            if w[k] > 0.0 and mask[j[k]]:
-                c += 1
-        out[i] = c
-    return out
 
 
 @nb.njit(cache=True)

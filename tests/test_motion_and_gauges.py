@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,7 +12,8 @@ from sphfoam.config.case import load_case
 from sphfoam.io.probefile import read_probe_file
 from sphfoam.particles import FLUID, WALL
 from sphfoam.runner import Log, read_state, run_case
-from sphfoam_plugins.function_objects.wave_gauges import surface_elevation
+from sphfoam.neighbours import find_neighbours
+from sphfoam_plugins.function_objects.connected import bulk_maximum
 from sphfoam_plugins.motions.piston_wavemaker import (PistonWavemaker, PistonWavemakerSettings,
                                                       piston_height_to_stroke, wavenumber)
 
@@ -45,17 +47,37 @@ def test_paddle_starts_from_rest_and_velocity_is_the_displacement_rate():
     assert x.max() - x.min() == pytest.approx(0.047 / piston_height_to_stroke(mo.k * 0.2), rel=1e-4)
 
 
-def test_surface_elevation_of_a_wavy_lattice():
-    d0 = 0.01
-    g = np.arange(0, 1.0, d0)
-    X, Y = np.meshgrid(g, g)
-    eta = 0.5 + 0.05 * np.sin(2 * np.pi * X)
-    pts = np.c_[X[Y <= eta], Y[Y <= eta]]
-    st = np.array([0.1, 0.25, 0.6])
-    got = surface_elevation(pts, st, half_width=d0)
-    true = 0.5 + 0.05 * np.sin(2 * np.pi * st)
-    assert np.all(np.abs(got - true) <= d0)
-    assert np.isnan(surface_elevation(pts, np.array([2.0]), d0)[0])
+@pytest.mark.parametrize("spray", [5, 40])   # 40: more than the rejections before the one-pass test
+def test_bulk_maximum_skips_spray_and_equals_counting_every_particle(spray):
+    """The front and the gauges' surface: the highest value over the fluid
+    particles with at least 3 fluid neighbours in their support, as a count over
+    every particle gives it; lone droplets above and ahead of the bulk, and wall
+    particles beyond it, are not the bulk."""
+    d0, support = 0.01, 0.024
+    g = np.arange(0.0, 0.3, d0)
+    X, Y = np.meshgrid(g, g[:10])
+    eta = 0.05 + 0.02 * np.sin(2 * np.pi * X / 0.3)
+    bulk_pts = np.c_[X[Y <= eta], Y[Y <= eta]]
+    k = np.arange(spray)
+    drops = np.c_[0.005 + 0.29 * k / spray, 0.2 + 0.05 * k]          # one per 5 cm: no neighbours
+    walls = np.c_[np.full(10, 0.4), np.arange(10) * d0]
+    x = np.vstack([bulk_pts, drops + [0.0, 0.0], walls, [[0.35, 0.02]]])   # and a droplet ahead
+    kind = np.r_[np.full(len(x) - 11, FLUID), np.full(10, WALL), FLUID]
+    nbr = find_neighbours(x, support)
+    nbr.w = (nbr.r < support).astype(float)
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
+    count = ((d2 < support ** 2) & (kind[None, :] == FLUID)).sum(1) - (kind == FLUID)
+    in_bulk = (kind == FLUID) & (count >= 3)
+    run = SimpleNamespace(ps=SimpleNamespace(x=x, kind=kind, n=len(x)),
+                          report=SimpleNamespace(state=SimpleNamespace(nbr=nbr)))
+    everyone = np.ones(len(x), bool)
+    column = np.abs(x[:, 0] - 0.1) <= d0
+    for values, keep in ((x[:, 0], everyone), (x[:, 1], everyone), (x[:, 1], column)):
+        assert bulk_maximum(run, values, keep, 3) == values[in_bulk & keep].max()
+    assert bulk_maximum(run, x[:, 0], everyone, 3) < 0.3     # not the droplet at 0.35 m nor the wall
+    assert np.isnan(bulk_maximum(run, x[:, 1], np.abs(x[:, 0] - 0.35) <= d0, 3))   # only the droplet
+    run.report = None            # before the first step: every fluid particle
+    assert bulk_maximum(run, x[:, 1], everyone, 3) == x[kind == FLUID, 1].max()
 
 
 FLUME = """FoamFile {{ version 2.0; format ascii; class dictionary; object particleDict; }}

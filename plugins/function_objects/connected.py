@@ -1,15 +1,63 @@
 """The fluid particles that belong to the bulk: at least ``min_neighbours`` fluid
-particles within their kernel support, from the step's own pair list (so spray
-and lone droplets do not count as the front or the surface)."""
+particles within their kernel support (w_ij > 0 in the step's own pair list), so
+spray and lone droplets do not count as the front or the surface.
+
+The function objects want one extreme of the bulk (the surge front, the highest
+particle in a column), so ``bulk_maximum`` tests only the candidates that could
+be it, in decreasing order, instead of counting the neighbours of every
+particle: one pass over the candidates and a few rows of the pair list per step.
+"""
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from sphfoam.particles import FLUID
 
+_FULL_PASS_AFTER = 32   # rejected candidates (spray) before testing all of them in one pass
 
-def connected_fluid(run, min_neighbours: int) -> np.ndarray:
-    fluid = run.ps.kind == FLUID
+
+@nb.njit(cache=True)
+def _in_bulk(indptr, j, w, kind, fluid, i, min_neighbours):
+    c = 0
+    for k in range(indptr[i], indptr[i + 1]):
+        if w[k] > 0.0 and kind[j[k]] == fluid:
+            c += 1
+    return c >= min_neighbours
+
+
+@nb.njit(cache=True)
+def _bulk_maximum(values, keep, indptr, j, w, kind, fluid, min_neighbours):
+    n = values.shape[0]
+    rejected = np.zeros(n, dtype=np.bool_)
+    for _ in range(_FULL_PASS_AFTER):
+        at = -1
+        best = -np.inf
+        for i in range(n):
+            if keep[i] and not rejected[i] and (at < 0 or values[i] > best):
+                best = values[i]
+                at = i
+        if at < 0:
+            return np.nan
+        if _in_bulk(indptr, j, w, kind, fluid, at, min_neighbours):
+            return best
+        rejected[at] = True
+    at = -1
+    best = -np.inf
+    for i in range(n):
+        if keep[i] and not rejected[i] and (at < 0 or values[i] > best) \
+                and _in_bulk(indptr, j, w, kind, fluid, i, min_neighbours):
+            best = values[i]
+            at = i
+    return best if at >= 0 else np.nan
+
+
+def bulk_maximum(run, values: np.ndarray, keep: np.ndarray, min_neighbours: int) -> float:
+    """max of ``values`` over the particles with ``keep`` that are fluid particles
+    of the bulk; nan if there is none. Before the first step (no pair list yet)
+    or with ``min_neighbours`` 0 every fluid particle counts."""
+    keep = keep & (run.ps.kind == FLUID)
     if not min_neighbours or run.report is None:
-        return fluid
-    return fluid & (run.report.state.nbr.fluid_neighbour_count(run.ps.kind, FLUID) >= min_neighbours)
+        return float(values[keep].max()) if keep.any() else np.nan
+    n = run.report.state.nbr
+    return float(_bulk_maximum(values, keep, n.indptr, n.j, n.w, run.ps.kind, FLUID, min_neighbours))

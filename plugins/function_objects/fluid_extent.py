@@ -13,7 +13,7 @@ from pydantic import Field
 from sphfoam.interfaces import FunctionObject, PluginSettings
 from sphfoam.io.probefile import ProbeFileWriter
 
-from .connected import connected_fluid
+from .connected import bulk_maximum
 
 
 class FluidExtentSettings(PluginSettings):
@@ -37,10 +37,11 @@ class FluidExtent(FunctionObject):
     def execute(self, run, force=False):
         if not force and run.step % self.settings.writeInterval:
             return
-        x = run.ps.x[connected_fluid(run, self.settings.minNeighbours)]
-        if len(x) == 0:
+        everyone = np.ones(run.ps.n, dtype=np.bool_)
+        top = [bulk_maximum(run, run.ps.x[:, d], everyone, self.settings.minNeighbours) for d in (0, 1)]
+        if np.isnan(top[0]):   # no fluid particle in the bulk
             return
-        self.writer.write(run.t, np.array([x[:, 0].max(), x[:, 1].max()]))
+        self.writer.write(run.t, np.array(top))
 
     def end(self, run):
         if hasattr(self, "writer"):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numba as nb
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 from scipy.spatial import cKDTree
@@ -62,6 +63,21 @@ def near_points(points, x, radius):
     lo = points.min(axis=0) - radius
     hi = points.max(axis=0) + radius
     return np.flatnonzero((x[:, 0] >= lo[0]) & (x[:, 0] <= hi[0]) & (x[:, 1] >= lo[1]) & (x[:, 1] <= hi[1]))
+
+
+@nb.njit(cache=True)
+def fluid_within(points, x, kind, fluid, radius):
+    """How many fluid particles lie within ``radius`` of each point (|x - point| <= radius)."""
+    out = np.zeros(points.shape[0], dtype=np.int64)
+    r2 = radius * radius
+    for i in range(x.shape[0]):
+        if kind[i] != fluid:
+            continue
+        for a in range(points.shape[0]):
+            ex = x[i, 0] - points[a, 0]
+            ey = x[i, 1] - points[a, 1]
+            out[a] += ex * ex + ey * ey <= r2
+    return out
 
 
 def shepard(points, x, values, m, rho, kernel):
@@ -127,12 +143,7 @@ class Probes(FunctionObject):
     def values(self, run, name):
         ps = run.ps
         if name == "fluidNeighbours":
-            xf = ps.x[ps.kind == FLUID]
-            xf = xf[near_points(self.locations, xf, run.case.kernel.support)]
-            if len(xf) == 0:
-                return np.zeros(len(self.locations))
-            hits = cKDTree(xf).query_ball_point(self.locations, run.case.kernel.support)
-            return np.array([len(h) for h in hits], dtype=float)
+            return fluid_within(self.locations, ps.x, ps.kind, FLUID, run.case.kernel.support).astype(float)
         if name == "freeSurface":
             return ps.free_surface[self.index].astype(float)
         arr = {"p": ps.p, "rho": ps.rho, "U": ps.u}[name]

@@ -16,7 +16,7 @@ from pydantic import Field, field_validator
 from sphfoam.interfaces import FunctionObject, PluginSettings
 from sphfoam.io.probefile import ProbeFileWriter
 
-from .connected import connected_fluid
+from .connected import bulk_maximum
 
 
 class WaveGaugesSettings(PluginSettings):
@@ -32,16 +32,6 @@ class WaveGaugesSettings(PluginSettings):
     @classmethod
     def _listify(cls, v):
         return [v] if isinstance(v, (int, float)) else v
-
-
-def surface_elevation(x: np.ndarray, stations: np.ndarray, half_width: float) -> np.ndarray:
-    """Highest y of the points ``x`` (N, 2) within ``half_width`` of each station's x; nan if none."""
-    out = np.full(len(stations), np.nan)
-    for a, xs in enumerate(stations):
-        col = np.abs(x[:, 0] - xs) <= half_width
-        if col.any():
-            out[a] = x[col, 1].max()
-    return out
 
 
 class WaveGauges(FunctionObject):
@@ -60,8 +50,10 @@ class WaveGauges(FunctionObject):
         s = self.settings
         if not force and run.step % s.writeInterval:
             return
-        keep = connected_fluid(run, s.minNeighbours)
-        y = surface_elevation(run.ps.x[keep], self.stations, s.halfWidthByD0 * self.setup.d0)
+        x = run.ps.x
+        half_width = s.halfWidthByD0 * self.setup.d0
+        y = np.array([bulk_maximum(run, x[:, 1], np.abs(x[:, 0] - xs) <= half_width, s.minNeighbours)
+                      for xs in self.stations])
         self.writer.write(run.t, y - s.stillWaterLevel)
 
     def end(self, run):
