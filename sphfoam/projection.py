@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .integrator import correct, largest_displacement, move, predict, predictor_acceleration
 from .interfaces import SolveInfo, StepState
 from .neighbours import attach_kernel, find_neighbours
 from .operators.collision import collision_velocity
@@ -40,7 +41,7 @@ from .operators.laplacian import assemble_ppe
 from .operators.pressure_gradient import pressure_acceleration
 from .operators.viscosity import viscous_acceleration
 from .particles import DUMMY, FLUID, ParticleSet
-from .timestep import choose_dt, landing_step, max_row_norm
+from .timestep import choose_dt, landing_step
 
 
 @dataclass
@@ -110,7 +111,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
                                       ps.m, rho_n, ps.u, scheme.nu, fluid)
     else:
         a_visc = np.zeros_like(ps.u)
-    a_pred = a_visc + scheme.gravity * fluid[:, None]
+    a_pred = predictor_acceleration(a_visc, scheme.gravity, fluid)
     # 4. time step
     if fixed_dt is not None:
         dt = min(fixed_dt, dt_cap)
@@ -120,8 +121,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     dt = landing_step(dt, land_in)
     state.dt = dt
     # 5. prediction
-    u_star = ps.u + dt * a_pred
-    x_star = ps.x + dt * u_star * fluid[:, None]
+    u_star, x_star = predict(ps.u, ps.x, a_pred, dt, fluid)
     shifts = []
     for idx, mo in bodies:
         shift = mo.displacement(t + dt) - mo.displacement(t)
@@ -130,7 +130,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
         shifts.append(shift)
     state.u_star, state.x_star = u_star, x_star
     # 6. predicted density (a fresh search only if a pair could have crossed the skin)
-    disp = float(max_row_norm(x_star - ps.x, np.ones(ps.n, dtype=np.bool_)))
+    disp = float(largest_displacement(x_star, ps.x))
     if 2.0 * disp < skin(scheme):
         rho_star = density_at(nbr, x_star, ps.m, scheme.kernel)
     else:
@@ -166,8 +166,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
     # 11. correction
     p_grad = np.maximum(p, 0.0) if scheme.clip_negative else p
     a_p = pressure_acceleration(nbr.indptr, nbr.j, nbr.gx, nbr.gy, ps.m, rho_star, p_grad, fluid)
-    u_new = u_star + dt * a_p
-    u_new[~fluid] = 0.0
+    u_new = correct(u_star, a_p, dt, fluid)
     for idx, mo in bodies:
         u_new[idx] = u_star[idx]
     # 12. collision (optional)
@@ -176,7 +175,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
                                     scheme.collision_distance, scheme.wall_collision_distance,
                                     scheme.restitution)
     # 13. positions
-    ps.x = ps.x + dt * 0.5 * (ps.u + u_new) * fluid[:, None]
+    ps.x = move(ps.x, ps.u, u_new, dt, fluid)
     if dr_shift is not None:
         ps.x += dr_shift * fluid[:, None]   # walls and dummies never shift
     for (idx, _), shift in zip(bodies, shifts):
