@@ -15,7 +15,10 @@ import numpy as np
 
 
 def csr_arrays(A):
-    """indptr, column indices (both uint32 when they fit) and values of a CSR matrix."""
+    """indptr, column indices (both uint32 when they fit) and values of a CSR matrix;
+    int32 arrays are read as uint32 without a copy (CSR indices are never negative)."""
+    if A.indptr.dtype == np.int32 and A.indices.dtype == np.int32:
+        return A.indptr.view(np.uint32), A.indices.view(np.uint32), np.ascontiguousarray(A.data, dtype=np.float64)
     itype = np.uint32 if A.nnz < 2**32 - 1 else np.uint64
     return A.indptr.astype(itype), A.indices.astype(itype), np.ascontiguousarray(A.data, dtype=np.float64)
 

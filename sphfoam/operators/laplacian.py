@@ -121,12 +121,14 @@ def _fill_merged(indptr, j, dx, dy, r, gx, gy, m, rho, link, unknown, rows, eta2
 
 @nb.njit(cache=True, parallel=True)
 def _compact(rowptr, cols, vals, length):
+    """The rows of ``_fill_merged`` packed into CSR arrays, with 32-bit indices
+    (scipy keeps those as they are; 64-bit ones it checks and copies)."""
     nrow = length.shape[0]
-    indptr = np.empty(nrow + 1, dtype=np.int64)
+    indptr = np.empty(nrow + 1, dtype=np.int32)
     indptr[0] = 0
     for r_ in range(nrow):
         indptr[r_ + 1] = indptr[r_] + length[r_]
-    indices = np.empty(indptr[nrow], dtype=np.int64)
+    indices = np.empty(indptr[nrow], dtype=np.int32)
     data = np.empty(indptr[nrow])
     for r_ in nb.prange(nrow):
         src, dst = rowptr[r_], indptr[r_]
@@ -159,6 +161,8 @@ def assemble_ppe(nbr, m, rho, link, solve_mask, eta2, sorted_columns: bool = Tru
             unknown, rows, float(eta2), rowptr, cols, vals)
     n = len(rows)
     if not sorted_columns:
+        if nnz >= 2 ** 31:
+            raise ValueError(f"the PPE has {nnz} entries, more than 32-bit indices hold")
         length = np.empty(n, dtype=np.int64)
         _fill_merged(*args, length)
         return sp.csr_matrix(_compact(rowptr, cols, vals, length)[::-1], shape=(n, n)), rows
