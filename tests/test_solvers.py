@@ -173,3 +173,17 @@ def test_two_level_coarse_reuse_follows_the_particles_and_refactors_on_time(monk
         assert np.linalg.norm(b - A @ xs) <= 1e-8 * np.linalg.norm(b) * (1 + 1e-6)
         counts.append(len(calls))
     assert counts == [1, 1, 1, 2], counts
+
+
+def test_parallel_true_residual_equals_scipys_to_the_last_bit():
+    """The solvers check ||b - A x|| / ||b|| with numba's parallel product
+    (``csr_true_residual``); it must be the value ``true_residual`` gives with
+    scipy's product, so that no solve is judged differently."""
+    from sphfoam.interfaces import true_residual
+    from sphfoam_plugins.linear_solvers.cg_kernel import csr_arrays, csr_true_residual
+
+    A = _ppe(30)
+    rng = np.random.default_rng(11)
+    x, b = rng.normal(size=A.shape[0]), rng.normal(size=A.shape[0])
+    assert csr_true_residual(*csr_arrays(A), x, b) == true_residual(A, x, b)
+    assert csr_true_residual(*csr_arrays(A), x, np.zeros_like(b)) == true_residual(A, x, np.zeros_like(b))

@@ -45,6 +45,17 @@ def csr_matvec_rows(indptr, indices, data, x, out):
         out[i] = s
 
 
+def csr_true_residual(indptr, indices, data, x, b):
+    """||b - A x|| / ||b|| with the parallel product: the value of
+    ``sphfoam.interfaces.true_residual`` to the last bit (scipy's product sums
+    each row from zero in storage order, as ``csr_matvec_rows`` does)."""
+    ax = np.empty_like(b)
+    csr_matvec_rows(indptr, indices, data, x, ax)
+    nb_ = float(np.linalg.norm(b))
+    r = float(np.linalg.norm(b - ax))
+    return r / nb_ if nb_ > 0 else r
+
+
 @nb.njit(cache=True)
 def csr_diagonal(indptr, indices, data):
     n = indptr.shape[0] - 1

@@ -8,7 +8,7 @@ import scipy.sparse.linalg as spla
 from sphfoam.interfaces import LinearSolver, SolveInfo, true_residual
 
 from .base import IterativeSettings
-from .cg_kernel import csr_arrays, jacobi_pcg
+from .cg_kernel import csr_arrays, csr_true_residual, jacobi_pcg
 
 
 def jacobi(A):
@@ -66,16 +66,18 @@ class JacobiPCG(LinearSolver):
             return np.zeros(0), SolveInfo(0, 0.0, True, self.type_name)
         s = self.settings
         A = A.tocsr()
-        x, iters, _ = jacobi_pcg(*csr_arrays(A), np.ascontiguousarray(b, dtype=np.float64),
-                                 np.ascontiguousarray(x0, dtype=np.float64), s.tolerance, s.maxIter)
-        return bicgstab_fallback(A, b, x, iters, s, self.type_name)
+        arrays = csr_arrays(A)
+        b = np.ascontiguousarray(b, dtype=np.float64)
+        x, iters, _ = jacobi_pcg(*arrays, b, np.ascontiguousarray(x0, dtype=np.float64), s.tolerance, s.maxIter)
+        return bicgstab_fallback(A, b, x, iters, s, self.type_name, arrays)
 
 
-def bicgstab_fallback(A, b, x, iters: int, s: IterativeSettings, name: str):
-    """Check a Krylov result's true residual; if it misses the tolerance, let scipy's
+def bicgstab_fallback(A, b, x, iters: int, s: IterativeSettings, name: str, arrays=None):
+    """Check a Krylov result's true residual (with ``arrays``, A's ``csr_arrays``,
+    by the parallel product); if it misses the tolerance, let scipy's
     Jacobi-BiCGStab continue from it, so that a non-converged solve is never
     returned silently."""
-    res = true_residual(A, x, b)
+    res = true_residual(A, x, b) if arrays is None else csr_true_residual(*arrays, x, b)
     if not (np.isfinite(res) and res <= 10 * s.tolerance):
         count = IterationCounter()
         x, _ = spla.bicgstab(A, b, x0=np.nan_to_num(x), rtol=s.tolerance, maxiter=s.maxIter, M=jacobi(A),

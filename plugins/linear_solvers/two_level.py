@@ -103,7 +103,7 @@ class TwoLevelBiCGStab(LinearSolver):
         else:
             agg, factors = coarse
         x, iters, _ = two_level_bicgstab(*arrays, b, x0, agg, factors, s.tolerance, s.maxIter)
-        return bicgstab_fallback(A, b, x, iters, s, self.type_name)
+        return bicgstab_fallback(A, b, x, iters, s, self.type_name, arrays)
 
     def _reused(self, arrays, particles):
         """(aggregate of each unknown, factors) from an earlier step, or None
