@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import CaseError, RunFailure
+from .errors import CaseError, RunFailure, RunInterrupted
 
 
 def _cmd_run(args) -> int:
@@ -161,6 +161,9 @@ def main(argv=None) -> int:
     except RunFailure as e:
         print(f"Error: {e}", file=sys.stderr)
         return 1
+    except RunInterrupted as e:
+        print(f"Interrupted: {e}", file=sys.stderr)
+        return 128 + e.signum
 
 
 if __name__ == "__main__":

@@ -20,3 +20,13 @@ class RunFailure(Exception):
         if dump:
             msg += f" (offending particles written to {dump})"
         super().__init__(msg)
+
+
+class RunInterrupted(Exception):
+    """A run stopped by a signal (Ctrl-C, SIGTERM) after it wrote its current state."""
+
+    def __init__(self, signal_name: str, signum: int, step: int, time: float, directory: str):
+        self.signal_name, self.signum, self.step, self.time, self.directory = (
+            signal_name, signum, step, time, directory)
+        super().__init__(f"{signal_name} received: stopped after step {step} at t = {time:.9g} s; the state is in "
+                         f"time directory {directory} (resume with startFrom latestTime in system/controlDict)")

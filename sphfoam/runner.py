@@ -13,14 +13,20 @@ when complete, so a crash never leaves a half-written one. A failed step (NaN,
 lost particles, density out of range, PPE not converged) stops the run with a
 :class:`~sphfoam.errors.RunFailure`; the last good time directory stays, and the
 offending particles are dumped to ``error_<step>.vtu`` at the case root.
+Ctrl-C or SIGTERM stops the run after the step in progress, writes that
+state as a time directory and raises :class:`~sphfoam.errors.RunInterrupted`
+(a second Ctrl-C stops at once, with the last time directory intact).
 """
 from __future__ import annotations
 
 import math
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,7 +35,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .config.case import Case
-from .errors import CaseError, RunFailure
+from .errors import CaseError, RunFailure, RunInterrupted
 from .geometry import build_particles
 from .io.pvd import write_pvd
 from .io.vtu import read_vtu, write_vtu
@@ -273,6 +279,46 @@ def blas_threads() -> int:
         return 1
 
 
+class _Signals:
+    """The first SIGINT or SIGTERM of a run (None until one arrives)."""
+    signum: int | None = None
+
+
+@contextmanager
+def stop_on_signals():
+    """While the run lasts, SIGINT and SIGTERM only ask it to stop after the
+    step in progress; a second SIGINT raises KeyboardInterrupt at once. The
+    earlier handlers come back afterwards. Outside the main thread (where
+    Python cannot install handlers) nothing changes."""
+    got = _Signals()
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+
+    def handler(signum, _frame):
+        got.signum = signum
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    before = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield got
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)
+
+
+def _interrupted(got: _Signals, run: Run, writer: "Writer", log: Log) -> RunInterrupted:
+    """Write the current state (unless no step was taken or it is the last time
+    directory written) and the exception that stops the run."""
+    ctl = run.case.control
+    if run.report is not None and (not run.written or run.written[-1] != run.t):
+        writer.write(run)
+    name = time_name(run.t, ctl.timePrecision)
+    err = RunInterrupted(signal.Signals(got.signum).name, got.signum, run.step, run.t, name)
+    log(f"\n{err}")
+    return err
+
+
 def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -> Run:
     """Run ``case`` to its end time. Raises RunFailure on a blow-up.
 
@@ -283,11 +329,12 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     Freed memory stays in the process (``memory.keep_freed_memory``): a
     process-wide setting of glibc's malloc that stays after the run."""
     keep_freed_memory()
-    with threadpool_limits(limits=blas_threads(), user_api="blas"):
-        return _run(case, log or Log(), progress)
+    with threadpool_limits(limits=blas_threads(), user_api="blas"), stop_on_signals() as got:
+        return _run(case, log or Log(), progress, got)
 
 
-def _run(case: Case, log: Log, progress: bool | None) -> Run:
+def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = None) -> Run:
+    got = got or _Signals()
     ctl = case.control
     scheme = scheme_from_case(case)
     ps, t, step = initial_state(case, log)
@@ -328,6 +375,8 @@ def _run(case: Case, log: Log, progress: bool | None) -> Run:
     run.wall_start = time.perf_counter()
     try:
         while t < ctl.endTime - eps:
+            if got.signum is not None:   # before the first step, or after the last one's writes
+                raise _interrupted(got, run, writer, log)
             cap = ctl.maxDeltaT
             land_in = min(ctl.endTime, t_write) - t
             prev = ps.copy()

@@ -369,7 +369,7 @@ def blas():
 before = blas()
 kept = []
 runner.keep_freed_memory = lambda: kept.append(1)   # run_case keeps freed memory too
-runner._run = lambda case, log, progress: blas()   # the time loop, replaced by a look at BLAS
+runner._run = lambda case, log, progress, *signals: blas()   # the time loop, replaced by a look at BLAS
 print(before, runner.run_case(None), len(kept))
 """
 
@@ -415,3 +415,75 @@ def test_run_time_checks_name_what_went_wrong():
     msg, mask = _check(case, state(x=(1, 1.5)), rep(), domain)
     assert msg.startswith("1 fluid particles left the domain") and mask.tolist() == [False, True, False]
     assert _check(case, state(x=(2, 1.5)), rep(), domain) is None            # walls may stand anywhere
+
+
+def _signal_at_step(monkeypatch, step, *signals):
+    """Make the runner's ``step``-th step (after the warm-up) send ``signals`` to this process."""
+    import os
+
+    import sphfoam.runner as R
+
+    real, calls = R.advance, []
+
+    def advance(*a, **k):
+        calls.append(1)
+        if len(calls) == step + 1:
+            for s in signals:
+                os.kill(os.getpid(), s)
+        return real(*a, **k)
+
+    monkeypatch.setattr(R, "advance", advance)
+
+
+@pytest.fixture
+def loud_signals():
+    """SIGINT and SIGTERM raise RuntimeError while a test runs, so that a run
+    which does not take them over fails the test instead of stopping pytest."""
+    import signal
+
+    def loud(signum, _frame):
+        raise RuntimeError(f"{signal.Signals(signum).name} reached the test's own handler")
+
+    before = {s: signal.signal(s, loud) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for s, h in before.items():
+        signal.signal(s, h)
+
+
+@pytest.mark.parametrize("signame,code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_stops_the_run_after_its_step_and_writes_that_state(copy_case, capsys, monkeypatch,
+                                                                     loud_signals, signame, code):
+    """Ctrl-C or SIGTERM mid-interval: the step in progress ends, its state is
+    written as a time directory, the handlers come back, and a restart from it
+    reaches the end time."""
+    import signal
+
+    case = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.03;"),
+                                                            ("writeInterval   0.1;", "writeInterval 0.02;")]})
+    _signal_at_step(monkeypatch, 13, getattr(signal, signame))
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    assert main(["run", str(case), "--no-progress"]) == code
+    assert {s: signal.getsignal(s) for s in before} == before
+    err = capsys.readouterr().err
+    assert f"{signame} received: stopped after step 13 at t = 0.013 s" in err and "time directory 0.013" in err
+    assert [d.name for _, d in list_time_dirs(case)] == ["0", "0.013"]
+    ps, t, step = read_state(case / "0.013/particles.vtu")
+    assert (t, step) == (pytest.approx(0.013), 13) and np.all(np.isfinite(ps.p))
+    monkeypatch.undo()
+    ctl = case / "system/controlDict"
+    ctl.write_text(ctl.read_text().replace("startFrom       startTime;", "startFrom       latestTime;"))
+    run = _run(case)
+    assert run.start_time == pytest.approx(0.013) and run.t == pytest.approx(0.03)
+
+
+def test_a_second_ctrl_c_stops_at_once_and_keeps_the_last_time_directory(copy_case, monkeypatch, loud_signals):
+    import signal
+
+    case = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.03;")]})
+    _signal_at_step(monkeypatch, 3, signal.SIGINT, signal.SIGINT)
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        main(["run", str(case), "--no-progress"])
+    assert signal.getsignal(signal.SIGINT) is before
+    assert [d.name for _, d in list_time_dirs(case)] == ["0"]
+    assert read_state(case / "0/particles.vtu")[1] == 0.0
