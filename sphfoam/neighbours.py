@@ -38,6 +38,23 @@ class Neighbours:
         """Particle index i of each pair (as long as ``j``)."""
         return np.repeat(np.arange(len(self.indptr) - 1), np.diff(self.indptr))
 
+    def count_within_support(self, mask: np.ndarray) -> np.ndarray:
+        """Per particle: how many neighbours j with ``mask[j]`` lie inside the kernel support (w_ij > 0)."""
+        return _count_inside(self.indptr, self.j, self.w, np.ascontiguousarray(mask, dtype=np.bool_))
+
+
+@nb.njit(cache=True)
+def _count_inside(indptr, j, w, mask):
+    n = indptr.shape[0] - 1
+    out = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        c = 0
+        for k in range(indptr[i], indptr[i + 1]):
+            if w[k] > 0.0 and mask[j[k]]:
+                c += 1
+        out[i] = c
+    return out
+
 
 @nb.njit(cache=True)
 def _bounds(x):

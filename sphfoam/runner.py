@@ -296,15 +296,16 @@ def stop_on_signals():
         return
 
     def handler(signum, _frame):
-        got.signum = signum
+        if got.signum is None:
+            got.signum = signum
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
     before = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield got
     finally:
-        for s, h in before.items():
-            signal.signal(s, h)
+        for s, h in before.items():   # None: a handler not set from Python; the default is the nearest
+            signal.signal(s, signal.SIG_DFL if h is None else h)
 
 
 def _interrupted(got: _Signals, run: Run, writer: "Writer", log: Log) -> RunInterrupted:
@@ -420,6 +421,8 @@ def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = Non
                 bar[0].update(bar[1], completed=t)
         if not run.written or run.written[-1] != t:
             writer.write(run)
+        if got.signum is not None:   # it came during the last step: the run is complete
+            log(f"{signal.Signals(got.signum).name} received during the last step: the run ended at endTime")
     finally:
         for fo in case.function_objects:
             fo.end(run)

@@ -10,6 +10,7 @@ def test_fused_updates_equal_the_numpy_expressions_bit_for_bit():
     rng = np.random.default_rng(7)
     n = 1000
     u, x, a, a_p = (rng.normal(size=(n, 2)) for _ in range(4))
+    a_p[::5] = -1.0    # u* + dt a_p < 0 on rows that are not fluid: they must read +0.0, as numpy's
     x[::7] = -0.0                              # signed zeros stay as numpy leaves them
     fluid = rng.random(n) < 0.8
     g = np.array([0.0, -9.81])
@@ -22,7 +23,8 @@ def test_fused_updates_equal_the_numpy_expressions_bit_for_bit():
     assert largest_displacement(x_star, x) == max_row_norm(x_star - x, np.ones(n, bool))
     u_new = u_star + dt * a_p
     u_new[~fluid] = 0.0
-    assert np.array_equal(correct(u_star, a_p, dt, fluid), u_new)
+    got = correct(u_star, a_p, dt, fluid)
+    assert np.array_equal(got, u_new) and np.array_equal(np.signbit(got), np.signbit(u_new))
     want = x + dt * 0.5 * (u + u_new) * fluid[:, None]
     got = move(x, u, u_new, dt, fluid)
     assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))

@@ -50,23 +50,31 @@ def test_paddle_starts_from_rest_and_velocity_is_the_displacement_rate():
 @pytest.mark.parametrize("spray", [5, 40])   # 40: more than the rejections before the one-pass test
 def test_bulk_maximum_skips_spray_and_equals_counting_every_particle(spray):
     """The front and the gauges' surface: the highest value over the fluid
-    particles with at least 3 fluid neighbours in their support, as a count over
-    every particle gives it; lone droplets above and ahead of the bulk, and wall
-    particles beyond it, are not the bulk."""
-    d0, support = 0.01, 0.024
+    particles with at least 3 fluid neighbours inside their support, as a count
+    over every particle gives it (``Neighbours.count_within_support``). Not the
+    bulk: lone droplets above the water, a droplet ahead of it that touches
+    only wall particles, and a loose cluster on top whose members have 3-6
+    neighbours each within the search radius but outside the support (w = 0)."""
+    d0, support, search = 0.01, 0.024, 0.03
     g = np.arange(0.0, 0.3, d0)
     X, Y = np.meshgrid(g, g[:10])
     eta = 0.05 + 0.02 * np.sin(2 * np.pi * X / 0.3)
     bulk_pts = np.c_[X[Y <= eta], Y[Y <= eta]]
     k = np.arange(spray)
     drops = np.c_[0.005 + 0.29 * k / spray, 0.2 + 0.05 * k]          # one per 5 cm: no neighbours
+    ang = np.arange(6) * np.pi / 3                                      # a hexagon and its centre, 2.7 cm
+    cluster = np.r_[[[0.15, 3.0]], np.c_[0.15 + 0.027 * np.cos(ang), 3.0 + 0.027 * np.sin(ang)]]
     walls = np.c_[np.full(10, 0.4), np.arange(10) * d0]
-    x = np.vstack([bulk_pts, drops + [0.0, 0.0], walls, [[0.35, 0.02]]])   # and a droplet ahead
-    kind = np.r_[np.full(len(x) - 11, FLUID), np.full(10, WALL), FLUID]
-    nbr = find_neighbours(x, support)
-    nbr.w = (nbr.r < support).astype(float)
-    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
-    count = ((d2 < support ** 2) & (kind[None, :] == FLUID)).sum(1) - (kind == FLUID)
+    beside = [[0.39, 0.05]]                                              # 1 cm off the wall
+    x = np.vstack([bulk_pts, drops, cluster, walls, beside])
+    kind = np.full(len(x), FLUID)
+    kind[len(bulk_pts) + spray + 7:len(x) - 1] = WALL
+    nbr = find_neighbours(x, search)
+    nbr.w = np.where(nbr.r < support, 1.0, 0.0)
+    count = nbr.count_within_support(kind == FLUID)
+    assert count[-1] == 0 and nbr.count_within_support(kind == WALL)[-1] >= 3
+    hexagon = slice(len(bulk_pts) + spray, len(bulk_pts) + spray + 7)
+    assert (count[hexagon] == 0).all() and (np.diff(nbr.indptr)[hexagon] >= 3).all()   # 3-6 pairs, all w = 0
     in_bulk = (kind == FLUID) & (count >= 3)
     run = SimpleNamespace(ps=SimpleNamespace(x=x, kind=kind, n=len(x)),
                           report=SimpleNamespace(state=SimpleNamespace(nbr=nbr)))
@@ -74,8 +82,9 @@ def test_bulk_maximum_skips_spray_and_equals_counting_every_particle(spray):
     column = np.abs(x[:, 0] - 0.1) <= d0
     for values, keep in ((x[:, 0], everyone), (x[:, 1], everyone), (x[:, 1], column)):
         assert bulk_maximum(run, values, keep, 3) == values[in_bulk & keep].max()
-    assert bulk_maximum(run, x[:, 0], everyone, 3) < 0.3     # not the droplet at 0.35 m nor the wall
-    assert np.isnan(bulk_maximum(run, x[:, 1], np.abs(x[:, 0] - 0.35) <= d0, 3))   # only the droplet
+    assert bulk_maximum(run, x[:, 0], everyone, 3) < 0.3     # not the droplet by the wall, nor the wall
+    assert bulk_maximum(run, x[:, 1], everyone, 3) < 0.1     # not the spray or the cluster
+    assert np.isnan(bulk_maximum(run, x[:, 1], np.abs(x[:, 0] - 0.39) <= d0 / 2, 3))   # only the droplet
     run.report = None            # before the first step: every fluid particle
     assert bulk_maximum(run, x[:, 1], everyone, 3) == x[kind == FLUID, 1].max()
 

@@ -450,17 +450,23 @@ def loud_signals():
         signal.signal(s, h)
 
 
-@pytest.mark.parametrize("signame,code", [("SIGINT", 130), ("SIGTERM", 143)])
+POSIX_SIGNALS = pytest.mark.skipif(sys.platform == "win32", reason="os.kill(pid, SIGINT) ends the process on Windows")
+
+
+@POSIX_SIGNALS
+@pytest.mark.parametrize("signals,code", [(("SIGINT",), 130), (("SIGTERM",), 143), (("SIGINT", "SIGTERM"), 130)])
 def test_a_signal_stops_the_run_after_its_step_and_writes_that_state(copy_case, capsys, monkeypatch,
-                                                                     loud_signals, signame, code):
+                                                                     loud_signals, signals, code):
     """Ctrl-C or SIGTERM mid-interval: the step in progress ends, its state is
-    written as a time directory, the handlers come back, and a restart from it
-    reaches the end time."""
+    written as a time directory, the probe files hold that step, the handlers
+    come back, and a restart from it reaches the end time. With two signals
+    the first one counts."""
     import signal
 
+    signame = signals[0]
     case = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.03;"),
                                                             ("writeInterval   0.1;", "writeInterval 0.02;")]})
-    _signal_at_step(monkeypatch, 13, getattr(signal, signame))
+    _signal_at_step(monkeypatch, 13, *(getattr(signal, s) for s in signals))
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     assert main(["run", str(case), "--no-progress"]) == code
     assert {s: signal.getsignal(s) for s in before} == before
@@ -469,6 +475,8 @@ def test_a_signal_stops_the_run_after_its_step_and_writes_that_state(copy_case, 
     assert [d.name for _, d in list_time_dirs(case)] == ["0", "0.013"]
     ps, t, step = read_state(case / "0.013/particles.vtu")
     assert (t, step) == (pytest.approx(0.013), 13) and np.all(np.isfinite(ps.p))
+    _, tp, _ = read_probe_file(case / "postProcessing/probes/0/p")
+    assert len(tp) == 14 and tp[-1] == pytest.approx(0.013)           # t = 0 and steps 1-13
     monkeypatch.undo()
     ctl = case / "system/controlDict"
     ctl.write_text(ctl.read_text().replace("startFrom       startTime;", "startFrom       latestTime;"))
@@ -476,6 +484,18 @@ def test_a_signal_stops_the_run_after_its_step_and_writes_that_state(copy_case, 
     assert run.start_time == pytest.approx(0.013) and run.t == pytest.approx(0.03)
 
 
+@POSIX_SIGNALS
+def test_a_signal_in_the_last_step_lets_the_run_end(copy_case, capsys, monkeypatch, loud_signals):
+    import signal
+
+    case = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.01;")]})
+    _signal_at_step(monkeypatch, 10, signal.SIGINT)
+    assert main(["run", str(case), "--no-progress"]) == 0
+    assert "SIGINT received during the last step: the run ended at endTime" in capsys.readouterr().out
+    assert [d.name for _, d in list_time_dirs(case)] == ["0", "0.01"]
+
+
+@POSIX_SIGNALS
 def test_a_second_ctrl_c_stops_at_once_and_keeps_the_last_time_directory(copy_case, monkeypatch, loud_signals):
     import signal
 

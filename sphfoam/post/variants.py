@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -43,13 +44,14 @@ def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: d
             set_entry(dst / rel, key, value)
     t0 = time.perf_counter()
     with open(dst / "log.sphfoam", "a" if restart else "w") as log:
-        rc = subprocess.call([sys.executable, "-m", "sphfoam.cli", "run", str(dst), "--no-progress"],
-                             stdout=log, stderr=subprocess.STDOUT)
+        rc = _run_and_let_it_write(
+            [sys.executable, "-m", "sphfoam.cli", "run", str(dst), "--no-progress"], log)
     wall = time.perf_counter() - t0
     text = (dst / "log.sphfoam").read_text()
     steps = re.findall(r"after (\d+) steps", text)
     n = re.search(r"; (\d+) particles", text)
-    fail = re.search(r"run stopped at step \d+, time [^:]+: (.*)", text)
+    fail = re.search(r"run stopped at step \d+, time [^:]+: (.*)", text) \
+        or re.search(r"^(SIG\w+ received: stopped after step \d+)", text, re.M)
     end = re.search(r"endTime\s+([^;]+);", (dst / "system/controlDict").read_text())
     info = dict(label or {})
     info.update({"end_time": float(end.group(1)), "rc": rc, "failure": fail.group(1) if fail else None,
@@ -58,6 +60,26 @@ def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: d
     (dst / "summary.json").write_text(json.dumps(info, indent=1))
     print(f"{dst.name}: rc {rc}, {info['steps']} steps, {wall:.0f} s", flush=True)
     return info
+
+
+WRITE_GRACE_S = 120.0   # how long a study waits, after Ctrl-C, for its run to write its state
+
+
+def _run_and_let_it_write(cmd: list[str], log) -> int:
+    """``subprocess.call``, except on Ctrl-C: the run is asked to stop (SIGTERM;
+    if the terminal's SIGINT reached it already, that one counts) and given
+    ``WRITE_GRACE_S`` to finish its step and write it, instead of being killed
+    at once; then the KeyboardInterrupt goes on."""
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        try:
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(timeout=WRITE_GRACE_S)
+        except (subprocess.TimeoutExpired, KeyboardInterrupt):
+            proc.kill()
+        raise
 
 
 def completed_members(folder: Path) -> dict[tuple, list[tuple[dict, Path]]]:
@@ -82,8 +104,11 @@ def run_members(run_one, seeds, jobs: int) -> list:
     serial ``sphfoam run`` process, so threads suffice)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    with ThreadPoolExecutor(jobs) as pool:
+    pool = ThreadPoolExecutor(jobs)
+    try:
         return list(pool.map(run_one, seeds))
+    finally:   # on Ctrl-C: start no more runs, wait for the running ones to write and stop
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def add_ensemble_commands(sub, methods, method: str, d0: float, members: int) -> None:
