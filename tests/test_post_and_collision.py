@@ -174,3 +174,41 @@ def test_false_zeros_under_water_count_only_zeros_a_support_below_the_surface():
     # 0.2115 (at the surface), dry (nan) and the surface below the sensor are not
     assert false_zeros_under_water(p, 0.2, surface, 0.012) == 2
     assert false_zeros_under_water(p, 0.2, surface, 0.02) == 0
+
+
+def test_an_interrupted_study_starts_no_more_runs():
+    """``run_members`` after one run was stopped by a signal (``run_variant``
+    raises KeyboardInterrupt then): the seeds not yet started never start, the
+    running one finishes, and the interrupt reaches the caller."""
+    import threading
+    import time
+
+    from sphfoam.post.variants import run_members
+
+    started, lock = [], threading.Lock()
+
+    def run_one(seed):
+        with lock:
+            started.append(seed)
+        time.sleep(0.05 if seed == 1 else 0.3)
+        if seed == 1:
+            raise KeyboardInterrupt("seed 1 was interrupted")
+        return seed
+
+    with pytest.raises(KeyboardInterrupt):
+        run_members(run_one, range(1, 7), jobs=2)
+    assert sorted(started) == [1, 2]
+
+
+def test_run_variant_records_an_interrupted_run_and_stops_the_study(copy_case, monkeypatch, tmp_path):
+    import json
+
+    import sphfoam.post.variants as V
+
+    src = copy_case("hydrostatic")
+    monkeypatch.setattr(V, "_run_and_let_it_write",
+                        lambda cmd, log: log.write("SIGINT received: stopped after step 7 at t = 0.007 s\n") and 130)
+    with pytest.raises(KeyboardInterrupt):
+        V.run_variant(src, tmp_path / "member", {"system/controlDict": {"endTime": "0.01"}}, label={"seed": 3})
+    info = json.loads((tmp_path / "member/summary.json").read_text())
+    assert info["rc"] == 130 and info["failure"] == "SIGINT received: stopped after step 7" and info["seed"] == 3

@@ -59,6 +59,8 @@ def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: d
                  "particles": int(n.group(1)) if n else None})
     (dst / "summary.json").write_text(json.dumps(info, indent=1))
     print(f"{dst.name}: rc {rc}, {info['steps']} steps, {wall:.0f} s", flush=True)
+    if rc < 0 or rc in (128 + signal.SIGINT, 128 + signal.SIGTERM):   # a signal stopped it: stop the study too
+        raise KeyboardInterrupt(f"{dst.name} was interrupted")
     return info
 
 
@@ -82,6 +84,17 @@ def _run_and_let_it_write(cmd: list[str], log) -> int:
         raise
 
 
+def run_study(main) -> None:
+    """A study script's entry point: Ctrl-C ends it with one line and exit
+    code 130, once the runs it started have written their state."""
+    try:
+        main()
+    except KeyboardInterrupt:
+        print("Interrupted: each run that had started wrote its state and stopped (its log.sphfoam says "
+              "where); the command run again redoes them", file=sys.stderr)
+        sys.exit(130)
+
+
 def completed_members(folder: Path) -> dict[tuple, list[tuple[dict, Path]]]:
     """The finished ensemble members in ``folder`` (``<name>_seed<k>`` run
     directories with a ``summary.json``), grouped by (method, d0) in seed order;
@@ -101,13 +114,32 @@ def completed_members(folder: Path) -> dict[tuple, list[tuple[dict, Path]]]:
 
 def run_members(run_one, seeds, jobs: int) -> list:
     """``run_one(seed)`` for every seed, ``jobs`` at a time (each run is its own
-    serial ``sphfoam run`` process, so threads suffice)."""
+    serial ``sphfoam run`` process, so threads suffice). After Ctrl-C no run
+    starts, and the running ones write their state and stop: the terminal's
+    SIGINT reaches them, and the thread whose run it stopped tells the others
+    before it could take the next seed (Python may hand the signal to any thread)."""
+    import threading
     from concurrent.futures import ThreadPoolExecutor
+
+    stop = threading.Event()
+
+    def guarded(seed):
+        if stop.is_set():
+            return None
+        try:
+            return run_one(seed)
+        except BaseException:
+            stop.set()
+            raise
 
     pool = ThreadPoolExecutor(jobs)
     try:
-        return list(pool.map(run_one, seeds))
-    finally:   # on Ctrl-C: start no more runs, wait for the running ones to write and stop
+        futures = [pool.submit(guarded, seed) for seed in seeds]
+        return [f.result() for f in futures]
+    except KeyboardInterrupt:
+        stop.set()
+        raise
+    finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 

@@ -26,7 +26,8 @@ import numpy as np
 from sphfoam.particles import FLUID, WALL
 from sphfoam.post.tables import write_sections
 from sphfoam.post.variants import (add_ensemble_commands, add_variant_options, check_variant_options,
-                                   completed_members, scheme_variant, variant_options, run_members, run_variant, variant_tag)
+                                   completed_members, scheme_variant, variant_options, run_members, run_study,
+                                   run_variant, variant_tag)
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -535,4 +536,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_study(main)

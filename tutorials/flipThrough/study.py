@@ -33,7 +33,8 @@ from sphfoam.io.probefile import read_probe_file
 from sphfoam.post.signals import false_zeros, false_zeros_under_water, submerged_samples
 from sphfoam.post.tables import merge_rows, write_sections
 from sphfoam.post.variants import (add_ensemble_commands, add_variant_options, check_variant_options,
-                                   completed_members, scheme_variant, variant_options, run_members, run_variant, set_entry)
+                                   completed_members, scheme_variant, variant_options, run_members, run_study,
+                                   run_variant, set_entry)
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -715,4 +716,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_study(main)
