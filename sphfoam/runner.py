@@ -204,17 +204,22 @@ class Writer:
         name = time_name(run.t, ctl.timePrecision)
         final = self.case.path / name
         tmp = self.case.path / f".{name}.writing"
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir()
-        write_state(tmp / STATE_FILE, run.ps, run.t, run.step, ctl.writeFields)
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-        self.entries = [e for e in self.entries if e[1] != f"{name}/{STATE_FILE}"]
-        self.entries.append((run.t, f"{name}/{STATE_FILE}"))
-        self.entries.sort()
-        write_pvd(self.case.path / PVD_FILE, self.entries)
+        try:
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            tmp.mkdir()
+            write_state(tmp / STATE_FILE, run.ps, run.t, run.step, ctl.writeFields)
+            if final.exists():
+                shutil.rmtree(final)
+            os.replace(tmp, final)
+            self.entries = [e for e in self.entries if e[1] != f"{name}/{STATE_FILE}"]
+            self.entries.append((run.t, f"{name}/{STATE_FILE}"))
+            self.entries.sort()
+            write_pvd(self.case.path / PVD_FILE, self.entries)
+        except OSError as e:   # a full disk, a lost mount: one message, the earlier directories intact
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise RunFailure(run.step, run.t, f"cannot write time directory {name} ({e}); the time "
+                                              f"directories written before it are intact") from e
         run.written.append(run.t)
         return final
 

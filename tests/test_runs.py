@@ -507,3 +507,29 @@ def test_a_second_ctrl_c_stops_at_once_and_keeps_the_last_time_directory(copy_ca
     assert signal.getsignal(signal.SIGINT) is before
     assert [d.name for _, d in list_time_dirs(case)] == ["0"]
     assert read_state(case / "0/particles.vtu")[1] == 0.0
+
+
+def test_a_failed_write_stops_the_run_with_one_message_and_keeps_the_earlier_directories(copy_case, capsys,
+                                                                                         monkeypatch):
+    """A full disk at the second time directory: exit 1, a message naming the
+    directory and the cause, the first directory intact, no temporary left."""
+    import errno
+
+    import sphfoam.runner as R
+
+    case = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.03;"),
+                                                            ("writeInterval   0.1;", "writeInterval 0.01;")]})
+    real, calls = R.write_state, []
+
+    def write_state(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*a, **k)
+
+    monkeypatch.setattr(R, "write_state", write_state)
+    assert main(["run", str(case), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "cannot write time directory 0.01 ([Errno 28] No space left on device)" in err
+    assert [d.name for _, d in list_time_dirs(case)] == ["0"] and not list(case.glob(".*.writing"))
+    assert read_state(case / "0/particles.vtu")[1] == 0.0
