@@ -25,6 +25,7 @@ def csr_arrays(A):
 
 @nb.njit(cache=True)
 def csr_matvec(indptr, indices, data, x, out):
+    """out = A x, each row summed from zero in storage order."""
     n = indptr.shape[0] - 1
     for i in range(n):
         s = 0.0
@@ -35,8 +36,8 @@ def csr_matvec(indptr, indices, data, x, out):
 
 @nb.njit(cache=True, parallel=True)
 def csr_matvec_rows(indptr, indices, data, x, out):
-    """``csr_matvec`` with the rows shared among numba's threads; each row's sum
-    runs in the same order, so the result does not depend on the thread count."""
+    """``csr_matvec`` with the rows shared among numba's threads: the same
+    result, whatever the thread count."""
     n = indptr.shape[0] - 1
     for i in nb.prange(n):
         s = 0.0
@@ -45,12 +46,25 @@ def csr_matvec_rows(indptr, indices, data, x, out):
         out[i] = s
 
 
+@nb.njit(cache=True)
+def csr_product(indptr, indices, data, x, out, parallel):
+    """out = A x: ``csr_matvec_rows`` if ``parallel``, else ``csr_matvec``. Both
+    give the same result to the last bit. In ``jacobi_pcg`` on one thread the
+    parallel loop was slower (a flume restart's 143 steps: 11.4 against
+    10.2 s); ``two_level_bicgstab`` calls ``csr_matvec_rows`` always, which on
+    one thread was 2 % faster there (4 mm restarts: 3.04 against 3.11 s)."""
+    if parallel:
+        csr_matvec_rows(indptr, indices, data, x, out)
+    else:
+        csr_matvec(indptr, indices, data, x, out)
+
+
 def csr_true_residual(indptr, indices, data, x, b):
     """||b - A x|| / ||b|| with the parallel product: the value of
     ``sphfoam.interfaces.true_residual`` to the last bit (scipy's product sums
     each row from zero in storage order, as ``csr_matvec_rows`` does)."""
     ax = np.empty_like(b)
-    csr_matvec_rows(indptr, indices, data, x, ax)
+    csr_product(indptr, indices, data, x, ax, nb.get_num_threads() > 1)
     nb_ = float(np.linalg.norm(b))
     r = float(np.linalg.norm(b - ax))
     return r / nb_ if nb_ > 0 else r
@@ -77,9 +91,18 @@ def jacobi_inverse(indptr, indices, data):
     return dinv
 
 
-@nb.njit(cache=True)
 def jacobi_pcg(indptr, indices, data, b, x0, rtol, maxiter):
-    """Solve A x = b from x0; returns (x, iterations, ||b - A x|| / ||b||)."""
+    """Solve A x = b from x0; returns (x, iterations, ||b - A x|| / ||b||).
+
+    With more than one numba thread the products run on them (``csr_product``;
+    the same result on any thread count); the dot products and updates stay
+    serial. Asking for the thread count starts numba's threads before the
+    compiled loop calls a parallel kernel (see ``two_level_bicgstab``)."""
+    return _jacobi_pcg(indptr, indices, data, b, x0, rtol, maxiter, nb.get_num_threads() > 1)
+
+
+@nb.njit(cache=True)
+def _jacobi_pcg(indptr, indices, data, b, x0, rtol, maxiter, parallel):
     n = b.shape[0]
     x = x0.copy()
     bnorm = np.sqrt(np.dot(b, b))
@@ -87,7 +110,7 @@ def jacobi_pcg(indptr, indices, data, b, x0, rtol, maxiter):
         return np.zeros(n), 0, 0.0
     dinv = jacobi_inverse(indptr, indices, data)
     r = np.empty(n)
-    csr_matvec(indptr, indices, data, x, r)
+    csr_product(indptr, indices, data, x, r, parallel)
     for i in range(n):
         r[i] = b[i] - r[i]
     rnorm = np.sqrt(np.dot(r, r))
@@ -100,7 +123,7 @@ def jacobi_pcg(indptr, indices, data, b, x0, rtol, maxiter):
     it = 0
     while it < maxiter:
         it += 1
-        csr_matvec(indptr, indices, data, p, q)
+        csr_product(indptr, indices, data, p, q, parallel)
         pq = np.dot(p, q)
         if pq == 0.0 or not np.isfinite(pq):
             break
