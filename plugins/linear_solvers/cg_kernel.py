@@ -60,9 +60,10 @@ def csr_product(indptr, indices, data, x, out, parallel):
 
 
 def csr_true_residual(indptr, indices, data, x, b):
-    """||b - A x|| / ||b|| with the parallel product: the value of
-    ``sphfoam.interfaces.true_residual`` to the last bit (scipy's product sums
-    each row from zero in storage order, as ``csr_matvec_rows`` does)."""
+    """||b - A x|| / ||b|| with numba's product (``csr_product``, on the threads
+    when there are several): the value of ``sphfoam.interfaces.true_residual``
+    to the last bit (scipy's product sums each row from zero in storage order,
+    as ``csr_matvec`` does)."""
     ax = np.empty_like(b)
     csr_product(indptr, indices, data, x, ax, nb.get_num_threads() > 1)
     nb_ = float(np.linalg.norm(b))
