@@ -182,8 +182,16 @@ def test_parallel_true_residual_equals_scipys_to_the_last_bit():
     from sphfoam.interfaces import true_residual
     from sphfoam_plugins.linear_solvers.cg_kernel import csr_arrays, csr_true_residual
 
+    import numba
+
     A = _ppe(30)
     rng = np.random.default_rng(11)
     x, b = rng.normal(size=A.shape[0]), rng.normal(size=A.shape[0])
-    assert csr_true_residual(*csr_arrays(A), x, b) == true_residual(A, x, b)
-    assert csr_true_residual(*csr_arrays(A), x, np.zeros_like(b)) == true_residual(A, x, np.zeros_like(b))
+    threads = numba.get_num_threads()
+    try:
+        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):   # the serial and the parallel product
+            numba.set_num_threads(n)
+            assert csr_true_residual(*csr_arrays(A), x, b) == true_residual(A, x, b)
+            assert csr_true_residual(*csr_arrays(A), x, np.zeros_like(b)) == true_residual(A, x, np.zeros_like(b))
+    finally:
+        numba.set_num_threads(threads)
