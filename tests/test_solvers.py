@@ -195,3 +195,24 @@ def test_parallel_true_residual_equals_scipys_to_the_last_bit():
             assert csr_true_residual(*csr_arrays(A), x, np.zeros_like(b)) == true_residual(A, x, np.zeros_like(b))
     finally:
         numba.set_num_threads(threads)
+
+
+def test_pcg_gives_the_same_solution_on_one_thread_and_on_several():
+    """``jacobi_pcg`` takes the parallel product on several threads and the
+    serial one on one: the iterates, and so the solution, are the same to the
+    last bit (each row summed in the same order)."""
+    import numba
+
+    from sphfoam_plugins.linear_solvers.cg_kernel import csr_arrays, jacobi_pcg
+
+    A = _ppe(30)
+    b = np.random.default_rng(5).normal(size=A.shape[0])
+    threads, out = numba.get_num_threads(), {}
+    try:
+        for n in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            out[n] = jacobi_pcg(*csr_arrays(A), b, np.zeros_like(b), 1e-10, 2000)
+    finally:
+        numba.set_num_threads(threads)
+    (x1, it1, r1), (xn, itn, rn) = out[1], out[max(out)]
+    assert it1 == itn and r1 == rn and np.array_equal(x1, xn) and r1 <= 1e-10
