@@ -326,7 +326,8 @@ def _interrupted(got: _Signals, run: Run, writer: "Writer", log: Log) -> RunInte
 
 
 def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -> Run:
-    """Run ``case`` to its end time. Raises RunFailure on a blow-up.
+    """Run ``case`` to its end time. Raises RunFailure on a blow-up (or a time
+    directory that cannot be written), RunInterrupted after SIGINT or SIGTERM.
 
     BLAS runs on ``blas_threads()`` threads (one by default) whatever numpy was
     loaded with: with two, numpy's dot products sum in another order, and a run
