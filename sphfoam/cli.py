@@ -20,6 +20,10 @@ def _cmd_run(args) -> int:
     from .config.case import load_case
     from .runner import run_case
 
+    # OpenMP's threads sleep instead of spinning while they wait, unless the user
+    # chose: two runs at a time with 2 threads each took 220 s instead of 6.5 s
+    # with spinning threads (benchmarks/README.md). Set before numba starts them.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     threads = args.threads
     if threads is None and "NUMBA_NUM_THREADS" not in os.environ:
         threads = 1   # serial unless asked, as OpenFOAM runs are (--threads, benchmarks/README.md)
@@ -119,9 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("case", type=Path)
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     r.add_argument("--threads", type=int, default=None, metavar="N",
-                   help="numba threads for the kernels (default: 1, or NUMBA_NUM_THREADS if set; on 2 idle "
-                        "cores 2 threads were 13 %% faster at 5k particles and 4x slower with another "
-                        "process on the second core, benchmarks/README.md)")
+                   help="numba threads for the kernels (default: 1, or NUMBA_NUM_THREADS if set; at 4 mm "
+                        "on 2 idle cores 2 threads are 18 %% faster; waiting threads sleep "
+                        "(OMP_WAIT_POLICY=PASSIVE unless set), so two such runs at once cost 4 %% more "
+                        "than two serial ones; benchmarks/README.md)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a case without running it")
     c.add_argument("case", type=Path)

@@ -1,6 +1,7 @@
 """Whole runs: tutorials smoke-run, output read back by VTK, restart, blow-up
 handling, a third-party plugin, and the hydrostatic accuracy of paper §4."""
 import math
+import os
 import sys
 
 import numpy as np
@@ -533,3 +534,23 @@ def test_a_failed_write_stops_the_run_with_one_message_and_keeps_the_earlier_dir
     assert "cannot write time directory 0.01 ([Errno 28] No space left on device)" in err
     assert [d.name for _, d in list_time_dirs(case)] == ["0"] and not list(case.glob(".*.writing"))
     assert read_state(case / "0/particles.vtu")[1] == 0.0
+
+
+def test_run_makes_openmp_threads_sleep_unless_the_user_chose(copy_case, monkeypatch):
+    """``sphfoam run`` sets OMP_WAIT_POLICY=PASSIVE before numba starts its
+    threads (spinning threads made two 2-thread runs at once 35 times slower),
+    and leaves a value the user set."""
+    import numba
+
+    import sphfoam.runner as R
+
+    seen = []
+    monkeypatch.setattr(numba, "set_num_threads", lambda n: seen.append(os.environ.get("OMP_WAIT_POLICY")))
+    monkeypatch.setattr(R, "run_case", lambda case, progress=None: None)
+    case = copy_case("hydrostatic")
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    assert main(["run", str(case), "--threads", "1"]) == 0
+    assert seen == ["PASSIVE"]
+    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
+    assert main(["run", str(case), "--threads", "1"]) == 0
+    assert seen == ["PASSIVE", "ACTIVE"]
