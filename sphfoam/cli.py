@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     r.add_argument("--threads", type=int, default=None, metavar="N",
                    help="numba threads for the kernels (default: 1, or NUMBA_NUM_THREADS if set; at 4 mm "
-                        "on 2 idle cores 2 threads are 18 %% faster; waiting threads sleep "
+                        "on 2 idle cores 2 threads take 22 %% less time; waiting threads sleep "
                         "(OMP_WAIT_POLICY=PASSIVE unless set), so two such runs at once cost 4 %% more "
                         "than two serial ones; benchmarks/README.md)")
     r.set_defaults(func=_cmd_run)
