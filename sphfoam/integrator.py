@@ -1,5 +1,5 @@
-"""The explicit updates of the projection step (``projection.py``, steps 3-5 and
-11-13), each one numba pass over the particles instead of several numpy
+"""The explicit updates of the projection step (``projection.py``, steps 3, 5,
+11 and 13), each one numba pass over the particles instead of several numpy
 temporaries. Each gives the result of the numpy expression in its docstring
 to the last bit: the same operations in the same order (a boolean mask acts
 as a factor 1.0 or 0.0, as numpy's broadcasting makes it)."""
@@ -33,22 +33,6 @@ def predict(u, x, a, dt, fluid):
             u_star[i, d] = us
             x_star[i, d] = x[i, d] + dt * us * f
     return u_star, x_star
-
-
-@nb.njit(cache=True)
-def largest_displacement(x_new, x):
-    """max_i |x_new_i - x_i| (nan if one is nan), as
-    ``timestep.max_row_norm(x_new - x, all)``."""
-    m = 0.0
-    for i in range(x.shape[0]):
-        ex = x_new[i, 0] - x[i, 0]
-        ey = x_new[i, 1] - x[i, 1]
-        s = ex * ex + ey * ey
-        if s != s:
-            return np.nan
-        if s > m:
-            m = s
-    return np.sqrt(m)
 
 
 @nb.njit(cache=True)

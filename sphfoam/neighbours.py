@@ -44,15 +44,21 @@ class Neighbours:
 
 
 @nb.njit(cache=True)
+def count_in_row(indptr, j, w, mask, i):
+    """How many neighbours j of particle i with ``mask[j]`` lie inside the kernel support (w_ij > 0)."""
+    c = 0
+    for k in range(indptr[i], indptr[i + 1]):
+        if w[k] > 0.0 and mask[j[k]]:
+            c += 1
+    return c
+
+
+@nb.njit(cache=True)
 def _count_inside(indptr, j, w, mask):
     n = indptr.shape[0] - 1
     out = np.zeros(n, dtype=np.int64)
     for i in range(n):
-        c = 0
-        for k in range(indptr[i], indptr[i + 1]):
-            if w[k] > 0.0 and mask[j[k]]:
-                c += 1
-        out[i] = c
+        out[i] = count_in_row(indptr, j, w, mask, i)
     return out
 
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrator import correct, largest_displacement, move, predict, predictor_acceleration
+from .integrator import correct, move, predict, predictor_acceleration
 from .interfaces import SolveInfo, StepState
 from .neighbours import attach_kernel, find_neighbours
 from .operators.collision import collision_velocity
@@ -41,7 +41,7 @@ from .operators.laplacian import assemble_ppe
 from .operators.pressure_gradient import pressure_acceleration
 from .operators.viscosity import viscous_acceleration
 from .particles import DUMMY, FLUID, ParticleSet
-from .timestep import choose_dt, landing_step
+from .timestep import choose_dt, landing_step, max_row_norm
 
 
 @dataclass
@@ -130,7 +130,7 @@ def advance(ps: ParticleSet, t: float, scheme: Scheme, dt_cap: float, fixed_dt: 
         shifts.append(shift)
     state.u_star, state.x_star = u_star, x_star
     # 6. predicted density (a fresh search only if a pair could have crossed the skin)
-    disp = float(largest_displacement(x_star, ps.x))
+    disp = float(max_row_norm(x_star - ps.x, np.ones(ps.n, dtype=np.bool_)))
     if 2.0 * disp < skin(scheme):
         rho_star = density_at(nbr, x_star, ps.m, scheme.kernel)
     else:

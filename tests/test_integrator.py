@@ -2,8 +2,7 @@
 expressions they replace to the last bit, so the trajectory did not change."""
 import numpy as np
 
-from sphfoam.integrator import correct, largest_displacement, move, predict, predictor_acceleration
-from sphfoam.timestep import max_row_norm
+from sphfoam.integrator import correct, move, predict, predictor_acceleration
 
 
 def test_fused_updates_equal_the_numpy_expressions_bit_for_bit():
@@ -20,7 +19,6 @@ def test_fused_updates_equal_the_numpy_expressions_bit_for_bit():
     assert np.array_equal(u_star, u + dt * a)
     want = x + dt * (u + dt * a) * fluid[:, None]
     assert np.array_equal(x_star, want) and np.array_equal(np.signbit(x_star), np.signbit(want))
-    assert largest_displacement(x_star, x) == max_row_norm(x_star - x, np.ones(n, bool))
     u_new = u_star + dt * a_p
     u_new[~fluid] = 0.0
     got = correct(u_star, a_p, dt, fluid)
@@ -28,5 +26,3 @@ def test_fused_updates_equal_the_numpy_expressions_bit_for_bit():
     want = x + dt * 0.5 * (u + u_new) * fluid[:, None]
     got = move(x, u, u_new, dt, fluid)
     assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
-    x_star[3, 1] = np.nan
-    assert np.isnan(largest_displacement(x_star, x))

@@ -12,22 +12,15 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from sphfoam.neighbours import count_in_row
 from sphfoam.particles import FLUID
 
 _FULL_PASS_AFTER = 32   # rejected candidates (spray) before testing all of them in one pass
 
 
 @nb.njit(cache=True)
-def _in_bulk(indptr, j, w, kind, fluid, i, min_neighbours):
-    c = 0
-    for k in range(indptr[i], indptr[i + 1]):
-        if w[k] > 0.0 and kind[j[k]] == fluid:
-            c += 1
-    return c >= min_neighbours
-
-
-@nb.njit(cache=True)
-def _bulk_maximum(values, keep, indptr, j, w, kind, fluid, min_neighbours):
+def _bulk_maximum(values, keep, indptr, j, w, fluid, min_neighbours):
+    """``fluid``: the fluid particles (a mask); ``keep`` is a subset of them."""
     n = values.shape[0]
     rejected = np.zeros(n, dtype=np.bool_)
     for _ in range(_FULL_PASS_AFTER):
@@ -39,14 +32,14 @@ def _bulk_maximum(values, keep, indptr, j, w, kind, fluid, min_neighbours):
                 at = i
         if at < 0:
             return np.nan
-        if _in_bulk(indptr, j, w, kind, fluid, at, min_neighbours):
+        if count_in_row(indptr, j, w, fluid, at) >= min_neighbours:
             return best
         rejected[at] = True
     at = -1
     best = -np.inf
     for i in range(n):
         if keep[i] and not rejected[i] and (at < 0 or values[i] > best) \
-                and _in_bulk(indptr, j, w, kind, fluid, i, min_neighbours):
+                and count_in_row(indptr, j, w, fluid, i) >= min_neighbours:
             best = values[i]
             at = i
     return best if at >= 0 else np.nan
@@ -56,8 +49,9 @@ def bulk_maximum(run, values: np.ndarray, keep: np.ndarray, min_neighbours: int)
     """max of ``values`` over the particles with ``keep`` that are fluid particles
     of the bulk; nan if there is none. Before the first step (no pair list yet)
     or with ``min_neighbours`` 0 every fluid particle counts."""
-    keep = keep & (run.ps.kind == FLUID)
+    fluid = run.ps.kind == FLUID
+    keep = keep & fluid
     if not min_neighbours or run.report is None:
         return float(values[keep].max()) if keep.any() else np.nan
     n = run.report.state.nbr
-    return float(_bulk_maximum(values, keep, n.indptr, n.j, n.w, run.ps.kind, FLUID, min_neighbours))
+    return float(_bulk_maximum(values, keep, n.indptr, n.j, n.w, fluid, min_neighbours))
