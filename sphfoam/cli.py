@@ -16,6 +16,18 @@ from pathlib import Path
 from .errors import CaseError, RunFailure, RunInterrupted
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity, which a container or
+    ``taskset`` narrows), the default number of numba threads for a run. Every
+    result is the same on any number of numba threads (each parallel loop keeps
+    its per-row summation order); at 4 mm on this 2-core machine two threads take
+    a step from 13.9 to 10.8 ms (benchmarks/README.md)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:   # no affinity query (macOS, Windows)
+        return max(1, os.cpu_count() or 1)
+
+
 def _cmd_run(args) -> int:
     from .config.case import load_case
     from .runner import run_case
@@ -26,10 +38,12 @@ def _cmd_run(args) -> int:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     threads = args.threads
     if threads is None and "NUMBA_NUM_THREADS" not in os.environ:
-        threads = 1   # serial unless asked, as OpenFOAM runs are (--threads, benchmarks/README.md)
+        threads = usable_cores()
     if threads is not None:
         import numba
 
+        if args.threads is None:
+            threads = min(threads, numba.config.NUMBA_NUM_THREADS)
         if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
             print(f"Error: --threads {threads}: numba has 1 to {numba.config.NUMBA_NUM_THREADS} threads here "
                   "(NUMBA_NUM_THREADS raises the limit)", file=sys.stderr)
@@ -123,8 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("case", type=Path)
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
     r.add_argument("--threads", type=int, default=None, metavar="N",
-                   help="numba threads for the kernels (default: 1, or NUMBA_NUM_THREADS if set; at 4 mm "
-                        "on 2 idle cores 2 threads take 22 %% less time; waiting threads sleep "
+                   help="numba threads for the kernels (default: every core this process may use, or "
+                        "NUMBA_NUM_THREADS if set; results are the same on any number; at 4 mm on 2 idle "
+                        "cores 2 threads take 22 %% less time than 1; waiting threads sleep "
                         "(OMP_WAIT_POLICY=PASSIVE unless set), so two such runs at once cost 4 %% more "
                         "than two serial ones; benchmarks/README.md)")
     r.set_defaults(func=_cmd_run)

@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from sphfoam import cli
 from sphfoam.cli import main
 from sphfoam.config.case import load_case
 from sphfoam.config.foamdict import parse_file
@@ -298,8 +299,15 @@ def test_run_threads_option_sets_and_logs_numba_threads(copy_case, capsys, monke
     assert main(["run", str(case), "--no-progress", "--threads", str(most)]) == 0
     assert f"numba threads {most}" in capsys.readouterr().out
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
-    assert main(["run", str(case), "--no-progress"]) == 0   # serial by default, as OpenFOAM
+    numba.set_num_threads(1)
+    assert main(["run", str(case), "--no-progress"]) == 0   # every usable core by default
+    assert f"numba threads {min(cli.usable_cores(), most)}" in capsys.readouterr().out
+    monkeypatch.setattr(cli, "usable_cores", lambda: 1)      # e.g. taskset -c 0
+    assert main(["run", str(case), "--no-progress"]) == 0
     assert "numba threads 1" in capsys.readouterr().out
+    monkeypatch.setattr(cli, "usable_cores", lambda: most + 8)   # more cores than numba has threads
+    assert main(["run", str(case), "--no-progress"]) == 0
+    assert f"numba threads {most}" in capsys.readouterr().out
     numba.set_num_threads(most)
     too_many = most + 1
     assert main(["run", str(case), "--threads", str(too_many)]) == 2
@@ -554,3 +562,40 @@ def test_run_makes_openmp_threads_sleep_unless_the_user_chose(copy_case, monkeyp
     monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
     assert main(["run", str(case), "--threads", "1"]) == 0
     assert seen == ["PASSIVE", "ACTIVE"]
+
+
+@pytest.mark.parametrize("tutorial, edits", [
+    ("damBreakHu", {"system/particleDict": [("d0      0.004;", "d0      0.01;")]}),  # twoLevelBiCGStab, ASA
+    ("flipThroughCoarse", None),                                                    # pcg, the paddle
+])
+def test_results_do_not_depend_on_the_number_of_numba_threads(copy_case, tutorial, edits):
+    """``sphfoam run`` takes every usable core by default, which is safe only if
+    the trajectory is the same on any number of threads: each parallel loop sums
+    a row in the same order whatever thread takes it. 40 steps on 1 thread and
+    on all of numba's must agree to the last bit."""
+    import numba
+
+    from sphfoam.geometry import build_particles
+    from sphfoam.projection import advance
+    from sphfoam.runner import scheme_from_case
+
+    most = numba.config.NUMBA_NUM_THREADS
+    if most < 2:
+        pytest.skip("numba has one thread here")
+    c = load_case(copy_case(tutorial, edits))
+    before = numba.get_num_threads()
+    states = []
+    try:
+        for n in (1, most):
+            numba.set_num_threads(n)
+            ps = build_particles(c.particle_dict, c.setup.rho0, c.kernel)
+            scheme = scheme_from_case(c)
+            t = 0.0
+            for _ in range(40):
+                t += advance(ps, t, scheme, dt_cap=1e-3).dt
+            states.append((t, ps.x.copy(), ps.u.copy(), ps.p.copy()))
+    finally:
+        numba.set_num_threads(before)
+    (t1, x1, u1, p1), (t2, x2, u2, p2) = states
+    assert np.abs(p1).max() > 0.0
+    assert t1 == t2 and np.array_equal(x1, x2) and np.array_equal(u1, u2) and np.array_equal(p1, p2)

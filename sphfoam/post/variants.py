@@ -45,7 +45,9 @@ def run_variant(src: Path, dst: Path, edits: dict[str, dict[str, str]], label: d
     t0 = time.perf_counter()
     with open(dst / "log.sphfoam", "a" if restart else "w") as log:
         rc = _run_and_let_it_write(
-            [sys.executable, "-m", "sphfoam.cli", "run", str(dst), "--no-progress"], log)
+            # one thread: the studies run two cases at a time, and their tables
+            # give the cost of serial runs sharing the machine
+            [sys.executable, "-m", "sphfoam.cli", "run", str(dst), "--no-progress", "--threads", "1"], log)
     wall = time.perf_counter() - t0
     text = (dst / "log.sphfoam").read_text()
     steps = re.findall(r"after (\d+) steps", text)
