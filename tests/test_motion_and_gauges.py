@@ -33,6 +33,17 @@ def test_piston_transfer_function_limits():
     assert piston_height_to_stroke(10.0) == pytest.approx(2.0, rel=1e-6)
 
 
+def test_piston_transfer_function_between_the_limits():
+    """Biesel's piston transfer function in its other form, H/S = 4 sinh^2 kh /
+    (2 kh + sinh 2 kh) (Dean & Dalrymple 1991, ch. 6), and two values worked
+    by hand: kh = 0.5 gives 0.49934, kh = 1 gives 0.98179."""
+    for kh in (0.1, 0.3, 0.5, 0.554, 1.0, 1.5, 3.0):
+        assert piston_height_to_stroke(kh) == pytest.approx(
+            4 * np.sinh(kh) ** 2 / (2 * kh + np.sinh(2 * kh)), rel=1e-12)
+    assert piston_height_to_stroke(0.5) == pytest.approx(0.49934, rel=1e-4)
+    assert piston_height_to_stroke(1.0) == pytest.approx(0.98179, rel=1e-4)
+
+
 def test_paddle_starts_from_rest_and_velocity_is_the_displacement_rate():
     s = PistonWavemakerSettings(waveHeight=0.047, period=1.7, depth=0.2, rampPeriods=1)
     mo = PistonWavemaker(s, setup_ctx())
@@ -50,8 +61,8 @@ def test_paddle_starts_from_rest_and_velocity_is_the_displacement_rate():
 @pytest.mark.parametrize("spray", [5, 40])   # 40: more than the rejections before the one-pass test
 def test_bulk_maximum_skips_spray_and_equals_counting_every_particle(spray):
     """The front and the gauges' surface: the highest value over the fluid
-    particles with at least 3 fluid neighbours inside their support, as a count
-    over every particle gives it (``Neighbours.count_within_support``). Not the
+    particles with at least 3 fluid neighbours inside their support, as a brute
+    force count over every pair gives it. Not the
     bulk: lone droplets above the water, a droplet ahead of it that touches
     only wall particles, and a loose cluster on top whose members have 3-6
     neighbours each within the search radius but outside the support (w = 0)."""
@@ -71,7 +82,10 @@ def test_bulk_maximum_skips_spray_and_equals_counting_every_particle(spray):
     kind[len(bulk_pts) + spray + 7:len(x) - 1] = WALL
     nbr = find_neighbours(x, search)
     nbr.w = np.where(nbr.r < support, 1.0, 0.0)
-    count = nbr.count_within_support(kind == FLUID)
+    fluid = kind == FLUID
+    dist = np.hypot(x[:, None, 0] - x[None, :, 0], x[:, None, 1] - x[None, :, 1])
+    count = ((dist < support) & fluid[None, :]).sum(axis=1) - fluid    # brute force, self excluded
+    assert np.array_equal(nbr.count_within_support(fluid), count)
     assert count[-1] == 0 and nbr.count_within_support(kind == WALL)[-1] >= 3
     hexagon = slice(len(bulk_pts) + spray, len(bulk_pts) + spray + 7)
     assert (count[hexagon] == 0).all() and (np.diff(nbr.indptr)[hexagon] >= 3).all()   # 3-6 pairs, all w = 0
@@ -135,6 +149,34 @@ def test_moving_paddle_follows_its_motion_and_fluid_stays_in_front(copy_case):
     x_paddle = ps.x[paddle & (ps.kind == WALL), 0].max()
     assert ps.x[ps.kind == FLUID, 0].min() > x_paddle
     assert run.t == pytest.approx(0.5)
+
+
+def test_gauges_read_each_station_s_own_surface_above_the_still_water_level(copy_case):
+    """Water 0.2 m deep over x < 0.3 m and 0.1 m deep beyond (a step), gauges
+    over both parts and a still water level (0.15 m) that is neither depth: at
+    t = 0 each station reads the top of its own column, found here by brute
+    force over the built particles, minus the level (+0.05 and -0.05 m up to
+    the lattice offset)."""
+    from sphfoam.geometry import build_particles
+
+    d0, swl = 0.02, 0.15
+    case = _flume(copy_case, d0=d0, L=0.6, h=0.2, H=1e-9, T=1.7, end=0.002, gauges=[0.15, 0.45])
+    pd = case / "system/particleDict"
+    pd.write_text(pd.read_text().replace(
+        "fluid { water { type box; min (0 0); max (0.6 0.2); } }",
+        "fluid { deep { type box; min (0 0); max (0.3 0.2); } shallow { type box; min (0.3 0); max (0.6 0.1); } }"))
+    cd = case / "system/controlDict"
+    cd.write_text(cd.read_text().replace("stillWaterLevel 0.2;", f"stillWaterLevel {swl};"))
+    c = load_case(case)
+    ps = build_particles(c.particle_dict, c.setup.rho0, c.kernel)
+    fluid = ps.kind == FLUID
+    top = [ps.x[fluid & (np.abs(ps.x[:, 0] - xs) <= d0), 1].max() for xs in (0.15, 0.45)]
+    assert top[0] - top[1] == pytest.approx(0.1, abs=1e-9)
+    run_case(c, log=Log(quiet=True), progress=False)
+    _, t, eta = read_probe_file(case / "postProcessing/gauges/0/eta")
+    assert t[0] == 0.0
+    assert eta[0] == pytest.approx(np.array(top) - swl, abs=1e-12)
+    assert abs(eta[0, 0] - 0.05) <= d0 and abs(eta[0, 1] + 0.05) <= d0
 
 
 def test_still_tank_gauge_reads_zero(copy_case):

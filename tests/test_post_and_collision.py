@@ -185,19 +185,30 @@ def test_an_interrupted_study_starts_no_more_runs():
 
     from sphfoam.post.variants import run_members
 
-    started, lock = [], threading.Lock()
+    started, finished, lock = [], [], threading.Lock()
+    two_started, one_stops = threading.Event(), threading.Event()
 
     def run_one(seed):
         with lock:
             started.append(seed)
-        time.sleep(0.05 if seed == 1 else 0.3)
-        if seed == 1:
-            raise KeyboardInterrupt("seed 1 was interrupted")
-        return seed
+        try:
+            if seed == 1:                      # stopped by a signal once seed 2 runs
+                assert two_started.wait(10)
+                one_stops.set()
+                raise KeyboardInterrupt("seed 1 was interrupted")
+            if seed == 2:                      # still running when seed 1 stops
+                two_started.set()
+                assert one_stops.wait(10)
+                time.sleep(0.2)
+            return seed
+        finally:
+            with lock:
+                finished.append(seed)
 
     with pytest.raises(KeyboardInterrupt):
         run_members(run_one, range(1, 7), jobs=2)
     assert sorted(started) == [1, 2]
+    assert sorted(finished) == [1, 2]          # the running one was waited for
 
 
 def test_run_variant_records_an_interrupted_run_and_stops_the_study(copy_case, monkeypatch, tmp_path):

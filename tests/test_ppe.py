@@ -24,17 +24,37 @@ def _setup(n=25, jitter=0.0, skin=0.0):
     return k, x, nbr, m, rho
 
 
+def _lattice_laplacian_of_quadratic(k, m, eta2):
+    """Eq. 7 at an interior lattice particle for p = x^2 + 2 y^2, summed here by
+    numpy over the lattice offsets: p_i - p_j = -grad p . r - (r_x^2 + 2 r_y^2)
+    with r = x_j - x_i, and the grad p term cancels over the symmetric lattice,
+    so L p_i = -sum_j m 8/(2 rho0)^2 (r . grad W) / (r^2 + eta^2) (r_x^2 + 2 r_y^2)."""
+    a, b = np.meshgrid(np.arange(-4, 5) * D0, np.arange(-4, 5) * D0)
+    rx, ry = a.ravel(), b.ravel()
+    r = np.hypot(rx, ry)
+    keep = r > 0
+    rx, ry, r = rx[keep], ry[keep], r[keep]
+    _, dwdr = k.evaluate(r)
+    coef = m * 8.0 / (2 * RHO0) ** 2 * (r * dwdr) / (r * r + eta2)   # r_ij . grad_i W_ij = r W'(r)
+    return -np.sum(coef * (rx * rx + 2 * ry * ry))
+
+
 def test_laplacian_of_quadratic_field():
-    """The assembled PPE matrix (the solver's, A = -L) applied to a quadratic field."""
+    """The assembled PPE matrix (the solver's, A = -L) applied to a quadratic
+    field equals Eq. 7 summed independently over the lattice, with and without
+    the eta^2 regularisation; and it approximates lap p / rho = 6 / rho0."""
     k, x, nbr, m, rho = _setup()
     p = x[:, 0] ** 2 + 2.0 * x[:, 1] ** 2  # lap p = 6
-    A, rows = assemble_ppe(nbr, m, rho, np.arange(len(x)), np.ones(len(x), bool), eta2=0.01 * (1.2 * D0) ** 2)
-    assert np.array_equal(rows, np.arange(len(x)))
-    lap = -(A @ p)
     inner = np.all((x > 3 * D0) & (x < 21 * D0), axis=1)
-    # Eq. 7 is div(1/rho grad p) = lap p / rho for constant rho; the Shao & Lo eta^2 = 0.01 h^2
-    # regularisation biases it by about 1 %, so 2 % is the operator's own accuracy here
-    assert np.allclose(lap[inner] * RHO0, 6.0, rtol=0.02)
+    for eta2 in (0.0, 0.01 * (1.2 * D0) ** 2):
+        A, rows = assemble_ppe(nbr, m, rho, np.arange(len(x)), np.ones(len(x), bool), eta2=eta2)
+        assert np.array_equal(rows, np.arange(len(x)))
+        lap = -(A @ p)
+        expected = _lattice_laplacian_of_quadratic(k, m[0], eta2)
+        assert np.allclose(lap[inner], expected, rtol=1e-10, atol=0)
+        # Eq. 7 is div(1/rho grad p) = lap p / rho for constant rho; the lattice sum
+        # at h = 1.2 d0 and the Shao & Lo eta^2 = 0.01 h^2 keep it within 2 %
+        assert abs(expected * RHO0 / 6.0 - 1) < 0.02
 
 
 def test_matrix_is_symmetric_with_equal_masses_and_an_M_matrix():
@@ -121,7 +141,9 @@ def test_density_relaxation_is_a_fraction_of_eq8_with_its_sign():
     b8 = DensityInvariantSource(DensityInvariantSource.Settings(), ctx).source(st)
     relax = DensityRelaxationSource(DensityRelaxationSource.Settings(gamma=0.05), ctx).source(st)
     assert relax[0] < 0 < relax[2] and relax[1] == 0
-    assert np.allclose(relax, 0.05 * b8)
+    # Eq. 8's right-hand side (rho0 - rho*) / (rho0 dt^2), times gamma
+    assert np.allclose(b8, [-5.0e4, 0.0, 5.0e4], rtol=1e-12, atol=1e-9)
+    assert np.allclose(relax, [-2500.0, 0.0, 2500.0], rtol=1e-12, atol=1e-9)
 
 
 def test_density_relaxation_needs_a_gamma_in_range():

@@ -83,7 +83,8 @@ def test_hydrostatic_isph_hs_within_paper_error(copy_case):
     assert abs(err) < 0.015  # paper §4.1: ISPH-HS about 1.50 %
 
 
-@pytest.mark.xfail(strict=True, reason="measured +3.0 % at the bed wall particle, paper's ISPH error is 2.25 %")
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="measured +3.0 % at the bed wall particle, paper's ISPH error is 2.25 %")
 def test_hydrostatic_isph_within_paper_error(copy_case):
     err = _hydrostatic_error(copy_case, "ISPH")
     print(f"ISPH mean pressure error at A: {100 * err:+.2f} %")

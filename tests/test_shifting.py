@@ -84,12 +84,30 @@ def test_the_surface_band_is_not_shifted_and_false_flags_inside_are():
     assert inner[CENTRE] and np.all(np.linalg.norm(dr[inner], axis=1) > 0)   # the jittered bulk is shifted
 
 
+def _unusable(*args, **kwargs):
+    raise AssertionError("a shifting kernel ran with no particleShifting selected")
+
+
 def test_no_shifting_is_the_default_and_costs_nothing(copy_case):
     from sphfoam.config.case import load_case
     from sphfoam.runner import scheme_from_case
 
+    import sphfoam_plugins.shifting.fickian as fickian
+    from sphfoam.geometry import build_particles
+    from sphfoam.projection import advance
+
     case = copy_case("hydrostatic")
-    assert scheme_from_case(load_case(case)).shifting is None     # advance() skips the pass
+    c = load_case(case)
+    scheme = scheme_from_case(c)
+    assert scheme.shifting is None
+    # advance() skips the pass: a step runs with the shifting kernels made unusable
+    ps = build_particles(c.particle_dict, c.setup.rho0, c.kernel)
+    with pytest.MonkeyPatch.context() as mp:
+        for name in ("concentration_gradient", "fickian_displacement"):
+            mp.setattr(fickian, name, _unusable)
+        mp.setattr(fickian.FickianShifting, "displacement", _unusable)
+        advance(ps, 0.0, scheme, dt_cap=1e-3)
+    assert np.isfinite(ps.x).all()
     sch = case / "system/sphSchemes"
     sch.write_text(sch.read_text() + "\nparticleShifting { type fickian; A 3; }\n")
     shifting = scheme_from_case(load_case(case)).shifting
