@@ -4,6 +4,7 @@ snapshots at t* = -800, 0, 200, 500 and report p* at P1-P4 against the paper.
     python tutorials/flipThrough/study.py run --methods ISPH CISPH ISPH-HS CISPH-HS --d0 0.01
     python tutorials/flipThrough/study.py snapshots --d0 0.005   # restarts each run around its impact
     python tutorials/flipThrough/study.py report                  # results/*.md, results/*.png
+    python tutorials/flipThrough/study.py pocket tutorials/flipThrough/runs/CISPH-HS_d00.005   # a trapped pocket?
     python tutorials/flipThrough/study.py ensemble --members 4    # perturbed CISPH-HS runs, runs_ensemble/
     python tutorials/flipThrough/study.py ensemble --members 1 --first-seed 0 --jitter 0   # and the unperturbed one
     python tutorials/flipThrough/study.py incident --d0 0.01      # the wall moved to x = 3.5 m: the wave at its place
@@ -412,31 +413,84 @@ def impact_time(run: Path, after: float = 0.0) -> float:
     return float(t[near[np.argmax(p[near, 2])]])
 
 
+def restart_with_snapshots(run: Path, dst: Path, times: list[float], label: dict) -> Path:
+    """Restart ``run`` in ``dst`` from its last time directory before ``times[0]``
+    with a ``snapshots`` function object at ``times``; the time steps are those
+    of the original run, so the restart repeats it step for step."""
+    dirs = sorted((float(d.name), d) for d in run.iterdir()
+                  if d.is_dir() and (d / "particles.vtu").is_file() and float(d.name) < times[0])
+    if dst.exists():
+        shutil.rmtree(dst)
+    dst.mkdir(parents=True)
+    for sub in ("system", "constant"):
+        shutil.copytree(run / sub, dst / sub)
+    shutil.copytree(dirs[-1][1], dst / dirs[-1][1].name)
+    cd = dst / "system/controlDict"
+    set_entry(cd, "startFrom", "latestTime")
+    stamps = " ".join(f"{x:.9f}" for x in times)
+    cd.write_text(cd.read_text().replace("functions\n{", f"functions\n{{\n    snap {{ type snapshots; times ({stamps}); }}", 1))
+    run_variant(dst, dst, {"system/controlDict": {"endTime": f"{times[-1] + 2e-4:.6f}"}}, restart=True, label=label)
+    return dst
+
+
 def snapshots(d0: float, methods) -> None:
-    """Restart each run from its last time directory before t* = -800 with a
-    ``snapshots`` function object at the four instants; the time steps are those of
-    the original run, so the restart repeats it step for step."""
+    """Each run restarted around its impact with snapshots at t* = -800, 0, 200, 500."""
     for m in methods:
         run = run_dir(m, d0)
         if not (run / "postProcessing/wallPressure/0/p").is_file():
             continue
         t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
         times = [t0 + ts * T_UNIT for ts in SNAP_TSTAR]
-        dirs = sorted((float(d.name), d) for d in run.iterdir()
-                      if d.is_dir() and (d / "particles.vtu").is_file() and float(d.name) < times[0])
-        dst = RUNS / f"{run.name}_snap"
-        if dst.exists():
-            shutil.rmtree(dst)
-        dst.mkdir()
-        for sub in ("system", "constant"):
-            shutil.copytree(run / sub, dst / sub)
-        shutil.copytree(dirs[-1][1], dst / dirs[-1][1].name)
-        cd = dst / "system/controlDict"
-        set_entry(cd, "startFrom", "latestTime")
-        stamps = " ".join(f"{x:.9f}" for x in times)
-        cd.write_text(cd.read_text().replace("functions\n{", f"functions\n{{\n    snap {{ type snapshots; times ({stamps}); }}", 1))
-        run_variant(dst, dst, {"system/controlDict": {"endTime": f"{times[-1] + 2e-4:.6f}"}}, restart=True,
-                    label={"method": m, "d0": d0, "snapshot_times": times})
+        restart_with_snapshots(run, RUNS / f"{run.name}_snap", times, {"method": m, "d0": d0, "snapshot_times": times})
+
+
+POCKET_TSTAR = tuple(range(-300, 501, 50))   # the crest's lip, its closing and the collapse
+
+
+def pocket(run: Path) -> None:
+    """Does the impact trap a pocket? ``run`` restarted with a snapshot every 50
+    t* from t* = -300 to 500, and the fluid beside the wall drawn at each
+    (``results/pocket_<run>.png``; an overturning crest that closes a void
+    against the water rising up the wall is a trapped pocket, a flip-through
+    has none). The restart must repeat the run's P3 record to the last bit."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sphfoam.runner import read_state
+
+    t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
+    times = [t0 + ts * T_UNIT for ts in POCKET_TSTAR]
+    dst = restart_with_snapshots(run, HERE / "runs_pocket" / run.name, times, {"pocket_of": str(run)})
+    _, t, p = read_probe_file(run / "postProcessing/wallPressure/0/p")
+    start = sorted((dst / "postProcessing/wallPressure").iterdir())[0]
+    _, t2, p2 = read_probe_file(start / "p")
+    i = int(np.searchsorted(t, t2[0]))
+    same = np.array_equal(t[i:i + len(t2)], t2) and np.array_equal(p[i:i + len(t2)], p2)
+    wx = wall_x(run)
+    files = sorted(dst.glob("postProcessing/snap/*/particles.vtu"), key=lambda f: float(f.parent.name))
+    cols = 6
+    fig, axes = plt.subplots((len(files) + cols - 1) // cols, cols, figsize=(3.0 * cols, 2.6 * ((len(files) + cols - 1) // cols)))
+    for ax in axes.flat[len(files):]:
+        ax.axis("off")
+    for ax, f, ts in zip(axes.flat, files, POCKET_TSTAR):
+        ps, tt, _ = read_state(f)
+        near = (ps.x[:, 0] > wx - 0.08) & (np.abs(ps.x[:, 1] - 0.2) < 0.05)
+        fluid = near & (ps.kind == 0)
+        ax.scatter(ps.x[fluid, 0], ps.x[fluid, 1], c=ps.p[fluid] / (RHO * G * H_F), s=6, cmap="jet", vmin=0, vmax=10)
+        ax.scatter(ps.x[near & (ps.kind != 0), 0], ps.x[near & (ps.kind != 0), 1], c="0.6", s=2)
+        ax.set_xlim(wx - 0.08, wx + 0.005)
+        ax.set_ylim(0.15, 0.25)
+        ax.set_aspect("equal")
+        ax.set_title(f"t* = {ts}", fontsize=8)
+        ax.tick_params(labelsize=6)
+    fig.suptitle(f"{run.name}: fluid beside the wall (x = {wx:g} m), colour p* 0-10; SWL y = 0.2 m", fontsize=9)
+    fig.tight_layout()
+    RESULTS.mkdir(exist_ok=True)
+    out = RESULTS / f"pocket_{run.name}.png"
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    print(f"{out} ({len(files)} snapshots); the restart repeats the run's P3 record to the last bit: {same}")
 
 
 def snapshot_files(run: Path) -> list[Path]:
@@ -661,6 +715,8 @@ def main() -> None:
     r.add_argument("--methods", nargs="+", default=["CISPH-HS"], choices=METHODS)
     r.add_argument("--d0", nargs="+", type=float, default=[0.005])
     r.add_argument("--end", type=float, default=None, help="end time (default: the case's)")
+    pk = sub.add_parser("pocket", help="snapshots every 50 t* around a run's impact (results/pocket_<run>.png)")
+    pk.add_argument("run", type=Path, help="a run folder with wallPressure probes (runs/..., runs_calibration/...)")
     s = sub.add_parser("snapshots")
     s.add_argument("--methods", nargs="+", default=METHODS, choices=METHODS)
     s.add_argument("--d0", type=float, default=0.005)
@@ -703,6 +759,8 @@ def main() -> None:
         run_incident(a.wall, a.shelf, a.method, a.d0, a.ramp, a.end, a.slope, a.far_wall)
     elif a.cmd == "incidentReport":
         incident_report()
+    elif a.cmd == "pocket":
+        pocket(a.run.resolve())
     elif a.cmd == "snapshots":
         snapshots(a.d0, a.methods)
     elif a.cmd == "ensemble":
