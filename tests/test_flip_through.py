@@ -39,9 +39,12 @@ def test_cisph_hs_peak_at_p3(flip_through):
 
 @pytest.mark.slow
 def test_largest_wall_pressure_near_still_water_level(flip_through):
+    """The wall array's largest pressure within 2 cm of SWL, from P2 to P4
+    (the array reads y = 0.22 m as 0.22, 2.0000000000000018 cm above 0.2)."""
     locs, t, p, _ = flip_through["wallArray"]
     y = locs[np.argmax(p.max(axis=0)), 1]
-    assert abs(y - SWL) <= 0.02
+    print(f"largest wall pressure at y = {y} m (SWL {SWL} m)")
+    assert abs(y - SWL) <= 0.02 + 1e-12
 
 
 @pytest.mark.slow

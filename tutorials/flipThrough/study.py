@@ -202,14 +202,15 @@ def design_wall_x(run: Path) -> float:
 
 
 def flume(run: Path) -> dict:
-    """A run's d0, method, shelf water depth and slope, read from its case files."""
+    """A run's d0, method, shelf water depth, slope and wall x, read from its case files."""
     from sphfoam.config.foamdict import parse_file
 
     pd = parse_file(run / "system/particleDict")
     par = pd["parameters"]
     shelf_y = float(par["shelfY"])
     return {"d0": float(pd["d0"]), "method": str(parse_file(run / "system/sphSchemes")["method"]),
-            "shelf": round(0.2 - shelf_y, 6), "slope": round((float(par["slopeEnd"]) - 0.6) / shelf_y, 6)}
+            "shelf": round(0.2 - shelf_y, 6), "slope": round((float(par["slopeEnd"]) - 0.6) / shelf_y, 6),
+            "wall": float(par["wallX"])}
 
 
 def gauge_at(run: Path, x_gauges: np.ndarray, x: float, tol: float = 0.002) -> int:
@@ -413,10 +414,11 @@ def impact_time(run: Path, after: float = 0.0) -> float:
     return float(t[near[np.argmax(p[near, 2])]])
 
 
-def restart_with_snapshots(run: Path, dst: Path, times: list[float], label: dict) -> Path:
+def restart_with_snapshots(run: Path, dst: Path, times: list[float], label: dict, tail: float = 2e-4) -> Path:
     """Restart ``run`` in ``dst`` from its last time directory before ``times[0]``
-    with a ``snapshots`` function object at ``times``; the time steps are those
-    of the original run, so the restart repeats it step for step."""
+    with a ``snapshots`` function object at ``times``, to ``tail`` s after the
+    last; the time steps are those of the original run, so the restart repeats
+    it step for step until the steps are cut to land on its end time."""
     dirs = sorted((float(d.name), d) for d in run.iterdir()
                   if d.is_dir() and (d / "particles.vtu").is_file() and float(d.name) < times[0])
     if dst.exists():
@@ -429,7 +431,7 @@ def restart_with_snapshots(run: Path, dst: Path, times: list[float], label: dict
     set_entry(cd, "startFrom", "latestTime")
     stamps = " ".join(f"{x:.9f}" for x in times)
     cd.write_text(cd.read_text().replace("functions\n{", f"functions\n{{\n    snap {{ type snapshots; times ({stamps}); }}", 1))
-    run_variant(dst, dst, {"system/controlDict": {"endTime": f"{times[-1] + 2e-4:.6f}"}}, restart=True, label=label)
+    run_variant(dst, dst, {"system/controlDict": {"endTime": f"{times[-1] + tail:.6f}"}}, restart=True, label=label)
     return dst
 
 
@@ -452,7 +454,8 @@ def pocket(run: Path) -> None:
     t* from t* = -300 to 500, and the fluid beside the wall drawn at each
     (``results/pocket_<run>.png``; an overturning crest that closes a void
     against the water rising up the wall is a trapped pocket, a flip-through
-    has none). The restart must repeat the run's P3 record to the last bit."""
+    has none). The restart repeats the run's P3 record to the last bit up to the
+    last snapshot (printed); its last steps are cut to land on its end time."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -461,10 +464,12 @@ def pocket(run: Path) -> None:
 
     t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
     times = [t0 + ts * T_UNIT for ts in POCKET_TSTAR]
-    dst = restart_with_snapshots(run, HERE / "runs_pocket" / run.name, times, {"pocket_of": str(run)})
+    dst = restart_with_snapshots(run, HERE / "runs_pocket" / run.name, times, {"pocket_of": str(run)}, tail=2e-3)
     _, t, p = read_probe_file(run / "postProcessing/wallPressure/0/p")
     start = sorted((dst / "postProcessing/wallPressure").iterdir())[0]
     _, t2, p2 = read_probe_file(start / "p")
+    keep = t2 <= times[-1]          # the steps after it are cut to land on the restart's end time
+    t2, p2 = t2[keep], p2[keep]
     i = int(np.searchsorted(t, t2[0]))
     same = np.array_equal(t[i:i + len(t2)], t2) and np.array_equal(p[i:i + len(t2)], p2)
     wx = wall_x(run)
@@ -569,18 +574,25 @@ def wall_array_max(run: Path, t0: float) -> tuple[float, float]:
 
 def ensemble_members() -> dict[tuple, list[tuple[int, Path, dict]]]:
     """The finished members of runs_ensemble/ grouped by (method, d0, shelf
-    depth), in seed order. A group without a seed 0 takes the unperturbed run of
-    ``study.py run`` (runs/<method>_d0<d0>) when that run has the group's shelf."""
+    depth, wall x), in seed order. A group without a seed 0 takes the
+    unperturbed run of ``study.py run`` (runs/<method>_d0<d0>, or a
+    runs_wall<x>/ copy kept from an earlier wall) when that run has the group's
+    shelf and wall."""
     groups: dict[tuple, list] = {}
     for (method, d0), runs in completed_members(ENSEMBLE).items():
         for info, run in runs:
-            groups.setdefault((method, d0, flume(run)["shelf"]), []).append((info["seed"], run, info))
-    for (method, d0, shelf), members in groups.items():
-        base = run_dir(method, d0)
-        if members[0][0] != 0 and (base / "summary.json").is_file() and flume(base)["shelf"] == shelf:
-            info = json.loads((base / "summary.json").read_text())
-            if info["rc"] == 0 and not info.get("variant"):
-                members.insert(0, (0, base, info))
+            f = flume(run)
+            groups.setdefault((method, d0, f["shelf"], f["wall"]), []).append((info["seed"], run, info))
+    for (method, d0, shelf, wall), members in groups.items():
+        if members[0][0] == 0:
+            continue
+        name = run_dir(method, d0).name          # runs/, or runs_wall<x>/ for a wall moved since
+        for base in [RUNS / name] + sorted(HERE.glob(f"runs_wall*/{name}")):
+            if (base / "summary.json").is_file() and (flume(base)["shelf"], flume(base)["wall"]) == (shelf, wall):
+                info = json.loads((base / "summary.json").read_text())
+                if info["rc"] == 0 and not info.get("variant"):
+                    members.insert(0, (0, base, info))
+                break
     return groups
 
 
@@ -591,17 +603,17 @@ def ensemble_report() -> None:
     the sections of groups not on disk are kept from the file."""
     lines = ["# Flip-through: ensembles of perturbed runs\n",
              "Generated by `python tutorials/flipThrough/study.py ensembleReport` from the runs of "
-             "`study.py ensemble`. Each member is the flume of its section's shelf (the shipped case has "
-             "the 9 cm shelf since 2026-12-14; the 7 cm shelf's sections are the earlier sessions' runs, "
-             "kept as a record) with its fluid particles offset at random by at most `jitterByD0` d0 in x "
+             "`study.py ensemble`. Each member is the flume of its section's shelf and wall (the shipped case has "
+             "the 9 cm shelf since 2026-12-14, and its wall at 1.82 m since the eighth session; the 7 cm "
+             "shelf's sections, whose wall stood at 1.85 m, are the earlier sessions' runs, kept as a record) with its fluid particles offset at random by at most `jitterByD0` d0 in x "
              "and y (`seed`); seed 0 is the unperturbed case (`--jitter 0`, or the run of `study.py run`). "
              f"Experiment: P1 {EXP['P1']}, P3 {EXP['P3']}; target: CISPH-HS P3 within 20 % of 9.30 "
              "(7.44-11.16), no false zeros with the HS methods. False zeros: p = 0 with at least 5 fluid "
              "neighbours at the sensor; fully covered: with at least as many as P1 under still water; under water: with the "
              "surface 1 cm before the wall at least a kernel support above the sensor (since 2026-12-14).\n"]
     sections = []
-    for (method, d0, shelf), members in sorted(ensemble_members().items()):
-        sec = [f"## {method}, d0 = {d0:g} m, {100 * shelf:g} cm shelf: {len(members)} runs\n",
+    for (method, d0, shelf, wall), members in sorted(ensemble_members().items()):
+        sec = [f"## {method}, d0 = {d0:g} m, {100 * shelf:g} cm shelf, wall at {wall:g} m: {len(members)} runs\n",
                "| seed | P1 | P2 | P3 | P4 | wall array: largest p* at y [m] | false zeros P1-P4 | fully covered "
                "| under water | H_F [m] | h_d [m] | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         peaks = []
