@@ -334,7 +334,7 @@ def test_flip_through_incident_trial_moves_the_wall_but_not_the_gauges(tmp_path)
     flume = case.particle_dict.walls["flume"].points
     assert flume[-2] == pytest.approx((3.5, 0.13)) and flume[2] == pytest.approx((1.25, 0.13))
     assert study.design_wall_x(dst) == 1.85 and study.wall_x(dst) == 3.5
-    assert study.flume(dst) == {"d0": 0.01, "method": "CISPH-HS", "shelf": 0.07, "slope": 5.0}
+    assert study.flume(dst) == {"d0": 0.01, "method": "CISPH-HS", "shelf": 0.07, "slope": 5.0, "wall": 3.5}
     with pytest.raises(ValueError, match="at least 1.2 m"):
         study.trial_case(1.85, 0.07, 0.01, tmp_path / "near", far_wall=2.5)
     # a synthetic record: the level 5 mm down; at 4.6 s a trough of 30 mm below
