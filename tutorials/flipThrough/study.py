@@ -460,6 +460,7 @@ def pocket(run: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from sphfoam.particles import FLUID
     from sphfoam.runner import read_state
 
     t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
@@ -481,9 +482,9 @@ def pocket(run: Path) -> None:
     for ax, f, ts in zip(axes.flat, files, POCKET_TSTAR):
         ps, tt, _ = read_state(f)
         near = (ps.x[:, 0] > wx - 0.08) & (np.abs(ps.x[:, 1] - 0.2) < 0.05)
-        fluid = near & (ps.kind == 0)
+        fluid = near & (ps.kind == FLUID)
         ax.scatter(ps.x[fluid, 0], ps.x[fluid, 1], c=ps.p[fluid] / (RHO * G * H_F), s=6, cmap="jet", vmin=0, vmax=10)
-        ax.scatter(ps.x[near & (ps.kind != 0), 0], ps.x[near & (ps.kind != 0), 1], c="0.6", s=2)
+        ax.scatter(ps.x[near & ~fluid, 0], ps.x[near & ~fluid, 1], c="0.6", s=2)
         ax.set_xlim(wx - 0.08, wx + 0.005)
         ax.set_ylim(0.15, 0.25)
         ax.set_aspect("equal")
