@@ -120,6 +120,34 @@ def test_sinusoidal_source_pressure_follows_design(copy_case):
     assert abs(phase - design_phase) < 9.0      # within T_st/40 (one time step) of the design
 
 
+def test_sinusoidal_excess_is_the_operators_response_on_the_frozen_lattice(copy_case):
+    """The +15 % over the design is the linear response of the discrete
+    operators (tutorials/hydrostaticSinusoidal/README.md): the tank moves about
+    1e-3 d0 per period, so the run must agree with study.py's frozen-lattice
+    iteration of the step within what its motion can change (5 %, 3 degrees),
+    and inside the tank the divergence of Eq. 4's gradient must equal Eq. 7's
+    Laplacian (both consistent for a quadratic field on a lattice: 0.5 %)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("sinusoidal_study",
+                                                  TUTORIALS / "hydrostaticSinusoidal/study.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    case = copy_case("hydrostaticSinusoidal",
+                     {"system/controlDict": [("endTime         1.0;", "endTime 0.5;")]})
+    linear = study.response(case)
+    _run(case)
+    _, t, p = read_probe_file(case / "postProcessing/probes/0/p")
+    sel = t > 0.2
+    w = 2 * np.pi / 0.02
+    M = np.c_[np.ones(sel.sum()), np.sin(w * t[sel]), np.cos(w * t[sel])]
+    (_, a, b), *_ = np.linalg.lstsq(M, p[sel, 0], rcond=None)
+    assert abs(math.hypot(a, b) / linear["amplitude"] - 1) < 0.05
+    assert abs(math.degrees(math.atan2(b, a)) - linear["phase"]) < 3.0
+    n_inner, inner = linear["regions"]["fluid, 3 rows or more from every boundary"]
+    assert n_inner > 100 and abs(inner - 1) < 0.005
+
+
 @pytest.mark.parametrize("solver", ["direct", "twoLevelBiCGStab; coarseReuse 4"])
 def test_restart_from_latest_time_matches_uninterrupted_run(copy_case, solver):
     """To the last bit, also with a solver that keeps its coarse grid from step
