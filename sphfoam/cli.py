@@ -1,9 +1,10 @@
 """The ``sphfoam`` command line.
 
-    sphfoam run CASE         run a case (writes time directories, .pvd, postProcessing/)
-    sphfoam check CASE       parse and validate a case without running it
+    sphfoam run [CASE]       run a case (writes time directories, .pvd, postProcessing/);
+                             CASE defaults to the current directory; --overwrite
+    sphfoam check [CASE]     parse and validate a case without running it
     sphfoam plugins          list every registered type per category with its source
-    sphfoam help CAT TYPE    a plugin's settings with defaults and units
+    sphfoam help [CAT [TYPE]] the categories, a category's types, or a type's settings
     sphfoam cache clear      remove numba's compiled-kernel caches
 """
 from __future__ import annotations
@@ -50,7 +51,7 @@ def _cmd_run(args) -> int:
             return 2
         numba.set_num_threads(threads)
     case = load_case(args.case)
-    run_case(case, progress=False if args.no_progress else None)
+    run_case(case, progress=False if args.no_progress else None, overwrite=args.overwrite)
     return 0
 
 
@@ -58,11 +59,12 @@ def _cmd_check(args) -> int:
     from .config.case import load_case
     from .geometry import build_particles
     from .particles import DUMMY, FLUID, WALL
-    from .runner import check_function_objects
+    from .runner import Log, check_function_objects, starting_state
 
     case = load_case(args.case)
     ps = build_particles(case.particle_dict, case.setup.rho0, case.kernel)
     check_function_objects(case, ps)
+    starting_state(case, Log(quiet=True))   # what `run` would refuse in the case directory (a restart's file, ...)
     n = {k: int((ps.kind == v).sum()) for k, v in (("fluid", FLUID), ("wall", WALL), ("dummy", DUMMY))}
     print(f"{args.case}: OK. method {case.method}; {ps.n} particles ({n['fluid']} fluid, "
           f"{n['wall']} wall, {n['dummy']} dummy); functions: "
@@ -82,14 +84,48 @@ def _cmd_plugins(args) -> int:
     return 0
 
 
+def _print_fields(model) -> None:
+    for name, f in model.model_fields.items():
+        if name in ("type", "FoamFile"):
+            continue
+        extra = f.json_schema_extra or {}
+        default = "(required)" if f.is_required() else repr(f.default)
+        print(f"  {name:<16} default {default:<12} units {extra.get('units', '-'):<8} {f.description or ''}")
+
+
+def _dictionaries() -> dict:
+    from .config import models
+
+    return {"controlDict": models.ControlDict, "sphSchemes": models.SphSchemes,
+            "sphSolution": models.SphSolution, "particleDict": models.ParticleDict,
+            "transportProperties": models.TransportProperties, "g": models.Gravity}
+
+
 def _cmd_help(args) -> int:
     from .registry import CATEGORIES, UnknownTypeError, get_registry
 
     reg = get_registry()
+    dictionaries = _dictionaries()
+    if args.category is None:
+        print("sphfoam help CATEGORY [TYPE]: a plugin type's settings, with defaults and units.\n"
+              "Categories and their types (`sphfoam plugins` shows where each comes from):")
+        for cat in CATEGORIES:
+            print(f"  {cat:<20} {' '.join(reg.names(cat))}")
+        print(f"sphfoam help DICTIONARY: a case dictionary's keys ({' '.join(dictionaries)})")
+        return 0
+    if args.category in dictionaries:
+        print(f"{args.category}: its keys, with defaults and units")
+        _print_fields(dictionaries[args.category])
+        return 0
     if args.category not in CATEGORIES:
-        print(f"Unknown category {args.category!r}. Valid categories are: ({' '.join(CATEGORIES)})",
-              file=sys.stderr)
+        print(f"Unknown category {args.category!r}. Valid categories are: ({' '.join(CATEGORIES)}); "
+              f"case dictionaries: ({' '.join(dictionaries)})", file=sys.stderr)
         return 2
+    if args.type is None:
+        print(f"{args.category} types (`sphfoam help {args.category} TYPE` for one's settings):")
+        for name in reg.names(args.category):
+            print(f"  {name:<20} {getattr(reg.get(args.category, name), 'summary', '')}")
+        return 0
     try:
         cls = reg.get(args.category, args.type)
     except UnknownTypeError as e:
@@ -104,12 +140,7 @@ def _cmd_help(args) -> int:
     if choices:
         for k, v in choices.items():
             print(f"  {k:<20} {v}")
-    for name, f in cls.Settings.model_fields.items():
-        if name == "type":
-            continue
-        extra = f.json_schema_extra or {}
-        default = "(required)" if f.is_required() else repr(f.default)
-        print(f"  {name:<16} default {default:<12} units {extra.get('units', '-'):<8} {f.description or ''}")
+    _print_fields(cls.Settings)
     return 0
 
 
@@ -131,11 +162,19 @@ def _cmd_cache(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="sphfoam", description="Incompressible SPH with OpenFOAM-style cases")
+    p.add_argument("--version", action="version", version=f"sphfoam {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a case")
-    r.add_argument("case", type=Path)
+    r.add_argument("case", type=Path, nargs="?", default=Path("."),
+                   help="the case directory (default: the current directory)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar even on a terminal")
+    r.add_argument("--overwrite", action="store_true",
+                   help="a run from startTime removes the time directories (and their postProcessing "
+                        "folders) that an earlier run left after startTime; without it the run stops "
+                        "and names them")
     r.add_argument("--threads", type=int, default=None, metavar="N",
                    help="numba threads for the kernels (default: every core this process may use, or "
                         "NUMBA_NUM_THREADS if set; results are the same on any number; at 4 mm on 2 idle "
@@ -144,13 +183,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "than two serial ones; benchmarks/README.md)")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a case without running it")
-    c.add_argument("case", type=Path)
+    c.add_argument("case", type=Path, nargs="?", default=Path("."),
+                   help="the case directory (default: the current directory)")
     c.set_defaults(func=_cmd_check)
     pl = sub.add_parser("plugins", help="list registered plugin types")
     pl.set_defaults(func=_cmd_plugins)
-    h = sub.add_parser("help", help="settings of a plugin type")
-    h.add_argument("category")
-    h.add_argument("type")
+    h = sub.add_parser("help", help="settings of a plugin type, or a case dictionary's keys (no argument: "
+                                    "the categories, their types and the dictionaries)")
+    h.add_argument("category", nargs="?", default=None)
+    h.add_argument("type", nargs="?", default=None)
     h.set_defaults(func=_cmd_help)
     ca = sub.add_parser("cache", help="numba cache maintenance")
     ca.add_argument("action", choices=["clear"])
@@ -184,6 +225,10 @@ def main(argv=None) -> int:
     except RunInterrupted as e:
         print(f"Interrupted: {e}", file=sys.stderr)
         return 128 + e.signum
+    except KeyboardInterrupt:   # a second Ctrl-C: stopped at once, the written directories intact
+        print("Interrupted: a second Ctrl-C stopped the run at once, in the middle of a step; the time "
+              "directories written before are intact (resume with startFrom latestTime)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

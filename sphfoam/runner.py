@@ -213,7 +213,9 @@ class Writer:
                 shutil.rmtree(final)
             os.replace(tmp, final)
             self.entries = [e for e in self.entries if e[1] != f"{name}/{STATE_FILE}"]
-            self.entries.append((run.t, f"{name}/{STATE_FILE}"))
+            # the directory's own time (0.3, not the sum of the steps 0.30000000000000004):
+            # what a restart lists again; particles.vtu keeps the exact time
+            self.entries.append((float(name), f"{name}/{STATE_FILE}"))
             self.entries.sort()
             write_pvd(self.case.path / PVD_FILE, self.entries)
         except OSError as e:   # a full disk, a lost mount: one message, the earlier directories intact
@@ -222,6 +224,49 @@ class Writer:
                                               f"directories written before it are intact") from e
         run.written.append(run.t)
         return final
+
+
+def clear_later_output(case: Case, overwrite: bool, log: Log) -> None:
+    """Before a run from ``startTime``: the time directories after it (and
+    their ``postProcessing/<function>/<time>`` folders) belong to an earlier
+    run. They would stay in the ``.pvd`` beside the new ones and be what
+    ``startFrom latestTime`` resumes, so the run stops with a message, or, with
+    ``overwrite``, removes them first."""
+    t0 = case.control.startTime
+    eps = 1e-12 * max(1.0, abs(t0))
+    later = [(t, d) for t, d in list_time_dirs(case.path) if t > t0 + eps]
+    if not later:
+        return
+    names = [d.name for _, d in later]
+    shown = " ".join(names) if len(names) <= 6 else f"{' '.join(names[:3])} ... {' '.join(names[-2:])}"
+    if not overwrite:
+        raise CaseError("system/controlDict", "startFrom",
+                        f"startFrom startTime, but {len(names)} time directories after startTime {t0:g} "
+                        f"from an earlier run are in {case.path} ({shown}); remove them, run with "
+                        f"--overwrite to have them removed, or set startFrom latestTime to continue that run")
+    post = case.path / "postProcessing"
+    for t, d in later:
+        shutil.rmtree(d)
+        for folder in post.glob(f"*/{d.name}") if post.is_dir() else []:
+            shutil.rmtree(folder)
+    log(f"--overwrite: removed {len(names)} time directories of an earlier run ({shown})")
+
+
+def starting_state(case: Case, log: Log, overwrite: bool = False) -> tuple[bool, ParticleSet, float, int]:
+    """What a run starts from, with the checks that need the case directory's
+    time directories (``sphfoam check`` makes them too): whether it starts
+    afresh (then ``clear_later_output``), and the state, time and step
+    (``initial_state``); a restart past ``endTime`` is an error."""
+    ctl = case.control
+    fresh = ctl.startFrom == "startTime" or not list_time_dirs(case.path)
+    if fresh:
+        clear_later_output(case, overwrite, log)
+    ps, t, step = initial_state(case, log)
+    if t > ctl.endTime + 1e-12 * max(1.0, ctl.endTime):
+        raise CaseError("system/controlDict", "endTime",
+                        f"the latest time directory ({time_name(t, ctl.timePrecision)}) is after endTime "
+                        f"({ctl.endTime:g}): there is nothing to run; raise endTime to continue the run")
+    return fresh, ps, t, step
 
 
 def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
@@ -325,7 +370,7 @@ def _interrupted(got: _Signals, run: Run, writer: "Writer", log: Log) -> RunInte
     return err
 
 
-def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -> Run:
+def run_case(case: Case, log: Log | None = None, progress: bool | None = None, overwrite: bool = False) -> Run:
     """Run ``case`` to its end time. Raises RunFailure on a blow-up (or a time
     directory that cannot be written), RunInterrupted after SIGINT or SIGTERM.
 
@@ -337,14 +382,22 @@ def run_case(case: Case, log: Log | None = None, progress: bool | None = None) -
     process-wide setting of glibc's malloc that stays after the run."""
     keep_freed_memory()
     with threadpool_limits(limits=blas_threads(), user_api="blas"), stop_on_signals() as got:
-        return _run(case, log or Log(), progress, got)
+        return _run(case, log or Log(), progress, got, overwrite)
 
 
-def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = None) -> Run:
+def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = None,
+         overwrite: bool = False) -> Run:
     got = got or _Signals()
     ctl = case.control
     scheme = scheme_from_case(case)
-    ps, t, step = initial_state(case, log)
+    fresh, ps, t, step = starting_state(case, log, overwrite)
+    late = [w for w in ctl.writeTimes if w > ctl.endTime]
+    if late:
+        log(f"Note: writeTimes {' '.join(f'{w:g}' for w in late)} after endTime {ctl.endTime:g} "
+            f"(system/controlDict) will not be written")
+    if not fresh and t >= ctl.endTime - 1e-12 * max(1.0, ctl.endTime):
+        log(f"The latest time directory ({time_name(t, ctl.timePrecision)}) is at endTime: the run is "
+            f"complete; raise endTime in system/controlDict to continue it")
     check_function_objects(case, ps)
     counts = {k: int((ps.kind == v).sum()) for k, v in (("fluid", FLUID), ("wall", WALL), ("dummy", DUMMY))}
     log(f"Case {case.path}: method {case.method}; {ps.n} particles "
@@ -361,12 +414,12 @@ def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = Non
     run = Run(case=case, ps=ps, t=t, step=step, start_time=t)
     writer = Writer(case)
     domain = _domain(case, ps)
-    log("Compiling kernels (first run only; cached afterwards) ...")
+    log("Preparing the kernels (numba compiles them on a first run and loads them from its cache after) ...")
     tc = time.perf_counter()
     advance(ps.copy(), t, scheme, dt_cap=ctl.deltaT, fixed_dt=None if ctl.adjustTimeStep else ctl.deltaT)
     restart_point(scheme)
     log(f"  ready in {time.perf_counter() - tc:.2f} s")
-    if step == 0 and not (case.path / time_name(t, ctl.timePrecision) / STATE_FILE).exists():
+    if fresh:   # the start directory holds this run's initial state, not an earlier run's
         writer.write(run)
     for fo in case.function_objects:
         fo.start(run)

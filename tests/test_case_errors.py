@@ -44,6 +44,22 @@ CASES = [
     ("system/controlDict", "mode            interpolated;\n        fields          (p);",
      "mode            interpolated;\n        fields          (p freeSurface);",
      ["system/controlDict", "functions.probesInside", "freeSurface is a particle flag", "wallParticle"]),
+    ("system/controlDict", "probeLocations  ((0.52 0.04 0));", "probeLocations  ((5 0.04 0));",
+     ["system/controlDict", "functions.probesInside.probeLocations", "(5 0.04)", "outside the particles"]),
+    ("system/controlDict", "adjustTimeStep  yes;", "adjustTimeStep  no; deltaT 0.007;",
+     ["system/controlDict", "above maxDeltaT", "lower deltaT or raise maxDeltaT"]),
+    ("system/controlDict", "writeInterval   0.1;", "writeInterval   0.1; writeTimes (0.5 -1);",
+     ["system/controlDict", "writeTimes [-1.0] are negative"]),
+    ("constant/transportProperties", "[1 -3 0 0 0 0 0]", "[0 -3 0 0 0 0 0]",
+     ["constant/transportProperties", "'rho'", "not a density", "expected [1 -3 0 0 0 0 0]"]),
+    ("constant/g", "dimensions  [0 1 -2 0 0 0 0];", "dimensions  [0 1 -1 0 0 0 0];",
+     ["constant/g", "'dimensions'", "not an acceleration"]),
+    ("constant/g", "value       (0 -9.81 0);", "value       (0 -9.81 1);",
+     ["constant/g", "'value'", "z component", "sphfoam is 2D"]),
+    ("system/particleDict", "dummyLayers 2;", "dummyLayer 2;",
+     ["system/particleDict", "walls.tank.dummyLayer", "unknown key", "dummyLayers dummySide"]),
+    ("system/particleDict", "type        polyline;", "type        polyLine;",
+     ["system/particleDict", "walls.tank", "unknown type 'polyLine'", "(polyline box)"]),
 ]
 
 
@@ -94,6 +110,74 @@ def test_an_unreadable_restart_file_is_named(copy_case, capsys):
     for frag in ("0.1/particles.vtu", "cannot read the restart state", "startFrom startTime"):
         assert frag in err, (frag, err)
     assert sorted(str(p.relative_to(case)) for p in case.rglob("*")) == before
+    assert main(["check", str(case)]) == 2                 # check says what run would
+    assert "cannot read the restart state" in capsys.readouterr().err
+
+
+def _short_hydrostatic(copy_case, end="0.004"):
+    return copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", f"endTime {end};"),
+                                                            ("writeInterval   0.1;", "writeInterval 0.002;")]})
+
+
+def _set(case, old, new):
+    ctl = case / "system/controlDict"
+    ctl.write_text(ctl.read_text().replace(old, new))
+
+
+def test_a_rerun_from_start_time_stops_at_an_earlier_runs_time_directories(copy_case, capsys):
+    """A run from startTime into a case that an earlier, longer run wrote:
+    without --overwrite it stops and names the directories (exit 2, nothing
+    changed); with it they go, postProcessing folders of restarts from them
+    too, and the .pvd lists this run's directories only."""
+    from sphfoam.io.pvd import read_pvd
+
+    case = _short_hydrostatic(copy_case)
+    assert main(["run", str(case), "--no-progress"]) == 0
+    (case / "postProcessing/probes/0.004").mkdir()        # as a restart from 0.004 would leave
+    _set(case, "endTime 0.004;", "endTime 0.002;")
+    before = sorted(str(p.relative_to(case)) for p in case.rglob("*"))
+    capsys.readouterr()
+    assert main(["run", str(case), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    for frag in ("system/controlDict", "'startFrom'", "2 time directories after startTime 0", "(0.002 0.004)",
+                 "--overwrite", "startFrom latestTime"):
+        assert frag in err, (frag, err)
+    assert sorted(str(p.relative_to(case)) for p in case.rglob("*")) == before
+    assert main(["check", str(case)]) == 2 and "--overwrite" in capsys.readouterr().err
+    assert main(["run", str(case), "--no-progress", "--overwrite"]) == 0
+    assert "removed 2 time directories" in capsys.readouterr().out
+    assert not (case / "0.004").exists() and not (case / "postProcessing/probes/0.004").exists()
+    assert [(t, f) for t, f in read_pvd(case / "particles.pvd")] == [(0.0, "0/particles.vtu"),
+                                                                     (0.002, "0.002/particles.vtu")]
+
+
+def test_a_restart_past_end_time_says_so(copy_case, capsys):
+    """startFrom latestTime with endTime before the latest time directory is an
+    error naming both; at endTime, the log says the run is complete."""
+    case = _short_hydrostatic(copy_case)
+    assert main(["run", str(case), "--no-progress"]) == 0
+    _set(case, "startFrom       startTime;", "startFrom       latestTime;")
+    _set(case, "endTime 0.004;", "endTime 0.002;")
+    capsys.readouterr()
+    assert main(["run", str(case), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    for frag in ("'endTime'", "latest time directory (0.004) is after endTime (0.002)", "raise endTime"):
+        assert frag in err, (frag, err)
+    _set(case, "endTime 0.002;", "endTime 0.004;")
+    assert main(["run", str(case), "--no-progress"]) == 0
+    assert "the run is complete" in capsys.readouterr().out
+
+
+def test_help_lists_categories_and_types(capsys):
+    assert main(["help"]) == 0
+    out = capsys.readouterr().out
+    assert "freeSurface" in out and "asa densityThreshold" in out
+    assert main(["help", "kernel"]) == 0
+    out = capsys.readouterr().out
+    assert "cubicSpline" in out and "wendlandC2" in out
+    assert main(["help", "controlDict"]) == 0
+    out = capsys.readouterr().out
+    assert "maxCo" in out and "default 0.1" in out and "endTime" in out and "(required)" in out
 
 
 def test_a_plugin_adds_a_command_and_a_broken_one_only_warns(capsys):

@@ -131,6 +131,7 @@ def test_surge_front_against_martin_moyce(copy_case):
     for key in ("endTime", "writeInterval"):
         set_entry(case / "system/controlDict", key, f"{t_end:.6g}")
     set_entry(case / "system/controlDict", "probeLocations", "((0.5 0.01 0))")   # sensor A on the moved wall
+    set_entry(case / "system/controlDict", "locations", "(0.496 0.3)")           # the wallLevel gauges in the tank
     run_case(load_case(case), log=Log(quiet=True), progress=False)
     _, t, ext = read_probe_file(case / "postProcessing/front/0/extent")
     exp = np.loadtxt(TUTORIALS / "damBreakHu/data/martin_moyce_1952_a2.25in.csv", delimiter=",", skiprows=1)

@@ -246,6 +246,16 @@ def test_probe_file_3d_locations_context_manager_and_errors(tmp_path):
     assert l2.shape == (3, 3) and t2.shape == (0,) and v2.shape == (0, 3)
 
 
+def test_probe_file_header_lines_are_comments_that_readers_skip(tmp_path):
+    path = tmp_path / "p"
+    with ProbeFileWriter(path, [[0.5, 0.0]], header=("probes: p [Pa], the nearest wall particle's value",)) as w:
+        w.write(0.25, [101.0])
+    lines = path.read_text().splitlines()
+    assert lines[0] == "# probes: p [Pa], the nearest wall particle's value" and lines[1] == "# Probe 0 (0.5 0 0)"
+    locs, times, values = read_probe_file(path)
+    assert locs.tolist() == [[0.5, 0.0, 0.0]] and times.tolist() == [0.25] and values.tolist() == [[101.0]]
+
+
 def test_probe_file_vector_field(tmp_path):
     path = tmp_path / "U"
     with ProbeFileWriter(path, [[0.5, 0.0], [0.5, 0.1]]) as w:

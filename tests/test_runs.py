@@ -329,13 +329,13 @@ def test_run_threads_option_sets_and_logs_numba_threads(copy_case, capsys, monke
     assert f"numba threads {most}" in capsys.readouterr().out
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     numba.set_num_threads(1)
-    assert main(["run", str(case), "--no-progress"]) == 0   # every usable core by default
+    assert main(["run", str(case), "--no-progress", "--overwrite"]) == 0   # every usable core by default
     assert f"numba threads {min(cli.usable_cores(), most)}" in capsys.readouterr().out
     monkeypatch.setattr(cli, "usable_cores", lambda: 1)      # e.g. taskset -c 0
-    assert main(["run", str(case), "--no-progress"]) == 0
+    assert main(["run", str(case), "--no-progress", "--overwrite"]) == 0
     assert "numba threads 1" in capsys.readouterr().out
     monkeypatch.setattr(cli, "usable_cores", lambda: most + 8)   # more cores than numba has threads
-    assert main(["run", str(case), "--no-progress"]) == 0
+    assert main(["run", str(case), "--no-progress", "--overwrite"]) == 0
     assert f"numba threads {most}" in capsys.readouterr().out
     numba.set_num_threads(most)
     too_many = most + 1
@@ -534,14 +534,18 @@ def test_a_signal_in_the_last_step_lets_the_run_end(copy_case, capsys, monkeypat
 
 
 @POSIX_SIGNALS
-def test_a_second_ctrl_c_stops_at_once_and_keeps_the_last_time_directory(copy_case, monkeypatch, loud_signals):
+def test_a_second_ctrl_c_stops_at_once_and_keeps_the_last_time_directory(copy_case, monkeypatch, loud_signals,
+                                                                          capsys):
+    """The second Ctrl-C stops in the middle of the step: exit 130 with one
+    message, no traceback; the directories written before are intact."""
     import signal
 
     case = copy_case("hydrostatic", {"system/controlDict": [("endTime         2.0;", "endTime 0.03;")]})
     _signal_at_step(monkeypatch, 3, signal.SIGINT, signal.SIGINT)
     before = signal.getsignal(signal.SIGINT)
-    with pytest.raises(KeyboardInterrupt):
-        main(["run", str(case), "--no-progress"])
+    assert main(["run", str(case), "--no-progress"]) == 130
+    err = capsys.readouterr().err
+    assert "a second Ctrl-C stopped the run at once" in err and "Traceback" not in err
     assert signal.getsignal(signal.SIGINT) is before
     assert [d.name for _, d in list_time_dirs(case)] == ["0"]
     assert read_state(case / "0/particles.vtu")[1] == 0.0
@@ -583,7 +587,7 @@ def test_run_makes_openmp_threads_sleep_unless_the_user_chose(copy_case, monkeyp
 
     seen = []
     monkeypatch.setattr(numba, "set_num_threads", lambda n: seen.append(os.environ.get("OMP_WAIT_POLICY")))
-    monkeypatch.setattr(R, "run_case", lambda case, progress=None: None)
+    monkeypatch.setattr(R, "run_case", lambda case, progress=None, overwrite=False: None)
     case = copy_case("hydrostatic")
     monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
     assert main(["run", str(case), "--threads", "1"]) == 0

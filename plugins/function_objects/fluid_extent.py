@@ -31,7 +31,9 @@ class FluidExtent(FunctionObject):
     def start(self, run):
         folder = run.path / "postProcessing" / self.name / run.start_name
         # two pseudo-probes: column 0 = front x_max, column 1 = top y_max
-        self.writer = ProbeFileWriter(folder / "extent", np.zeros((2, 2)))
+        self.writer = ProbeFileWriter(folder / "extent", np.zeros((2, 2)), header=(
+            "fluidExtent: column 0 (probe 0) is the surge front, the largest x of the bulk [m];",
+            "column 1 (probe 1) is the top of the bulk, its largest y [m] (the locations are placeholders)"))
         self.execute(run, force=True)
 
     def execute(self, run, force=False):

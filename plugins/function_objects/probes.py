@@ -28,6 +28,10 @@ from sphfoam.io.probefile import ProbeFileWriter
 from sphfoam.particles import FLUID, WALL
 
 
+UNITS = {"p": "Pa", "rho": "kg/m^3", "U": "m/s", "fluidNeighbours": "fluid particles within the kernel support",
+         "freeSurface": "1 where the free-surface test set p = 0"}
+
+
 class ProbesSettings(PluginSettings):
     type: str = "probes"
     fields: list[Literal["p", "rho", "U", "fluidNeighbours", "freeSurface"]] = Field(
@@ -54,6 +58,20 @@ class ProbesSettings(PluginSettings):
         if "freeSurface" in self.fields and self.mode != "wallParticle":
             raise ValueError("fields: freeSurface is a particle flag; sample it with mode wallParticle")
         return self
+
+
+def check_inside(points, ps, file: str, key: str, axes=(0, 1)) -> None:
+    """Every point within the box of the initial particles (fluid, walls and
+    dummies): a point beyond it would read 0 or nan every step, like a dry
+    sensor, and say nothing."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    lo, hi = ps.x.min(axis=0), ps.x.max(axis=0)
+    for a, pt in enumerate(pts):
+        if any(pt[k] < lo[ax] or pt[k] > hi[ax] for k, ax in enumerate(axes)):
+            shown = " ".join(f"{v:g}" for v in pt)
+            box = " ".join(f"{lo[ax]:g}" for ax in axes) + ") to (" + " ".join(f"{hi[ax]:g}" for ax in axes)
+            raise CaseError(file, key, f"location ({shown}) lies outside the particles, which span ({box}): "
+                                       f"it would never see water")
 
 
 def near_points(points, x, radius):
@@ -108,9 +126,13 @@ class Probes(FunctionObject):
     def check(self, ps, case):
         """mode wallParticle: every location within the kernel support of a wall
         particle (a sensor sits on a wall; the nearest wall particle of a point
-        in the open would be read silently)."""
+        in the open would be read silently); mode interpolated: every location
+        within the particles' box."""
         if self.settings.mode == "wallParticle":
             self._nearest_walls(ps, case.kernel.support)
+        else:
+            check_inside(self.settings.probeLocations, ps, "system/controlDict",
+                         f"functions.{self.name}.probeLocations")
 
     def _nearest_walls(self, ps, reach):
         key = f"functions.{self.name}"
@@ -136,7 +158,10 @@ class Probes(FunctionObject):
         if s.mode == "wallParticle":
             self.index = self._nearest_walls(run.ps, run.case.kernel.support)
         folder = run.path / "postProcessing" / self.name / run.start_name
-        self.writers = {f: ProbeFileWriter(folder / f, self.locations) for f in s.fields}
+        how = ("the nearest wall particle's value" if s.mode == "wallParticle"
+               else "a Shepard interpolation over the fluid particles")
+        self.writers = {f: ProbeFileWriter(folder / f, self.locations, header=(f"probes: {f} [{UNITS[f]}], {how}",))
+                        for f in s.fields}
         self.next_time = run.t
         self.sample(run)
 

@@ -17,6 +17,7 @@ from sphfoam.interfaces import FunctionObject, PluginSettings
 from sphfoam.io.probefile import ProbeFileWriter
 
 from .connected import bulk_maximum
+from .probes import check_inside
 
 
 class WaveGaugesSettings(PluginSettings):
@@ -39,11 +40,18 @@ class WaveGauges(FunctionObject):
     summary = "free-surface elevation at given x stations (probe-file format)"
     Settings = WaveGaugesSettings
 
+    def check(self, ps, case):
+        """Every station within the particles' x range."""
+        check_inside(np.c_[self.settings.locations], ps, "system/controlDict",
+                     f"functions.{self.name}.locations", axes=(0,))
+
     def start(self, run):
         s = self.settings
         self.stations = np.asarray(s.locations, float)
         folder = run.path / "postProcessing" / self.name / run.start_name
-        self.writer = ProbeFileWriter(folder / "eta", np.c_[self.stations, np.full(len(self.stations), s.stillWaterLevel)])
+        self.writer = ProbeFileWriter(folder / "eta", np.c_[self.stations, np.full(len(self.stations), s.stillWaterLevel)],
+                                      header=(f"waveGauges: eta [m], the surface above stillWaterLevel "
+                                              f"{s.stillWaterLevel:g} m at each station x; nan while it is dry",))
         self.execute(run, force=True)
 
     def execute(self, run, force=False):

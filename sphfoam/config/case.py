@@ -37,18 +37,48 @@ FILES = {
 OPTIONAL = {"solution", "transport", "gravity", "schemes"}
 
 
+def _model_of(ann, part):
+    """The pydantic model that ``part`` of an error location enters from the
+    annotation ``ann`` (a model, ``dict[str, Model]``, an optional, or a
+    union told apart by its ``type`` tag), or None."""
+    import typing
+
+    while typing.get_origin(ann) is typing.Annotated:
+        ann = typing.get_args(ann)[0]
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    origin, args = typing.get_origin(ann), typing.get_args(ann)
+    if origin is dict and len(args) == 2:
+        return args[1]                      # the key name is the part: the value type follows
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        for a in args:
+            inner = _model_of(a, part)
+            if isinstance(inner, type) and issubclass(inner, BaseModel):
+                tag = inner.model_fields.get("type")
+                if tag is None or tag.default == part or len(args) == 1:
+                    return inner
+        return None
+    return None
+
+
 def _fields_of(model: type[BaseModel] | None, loc: tuple) -> list[str]:
     """The valid keys of the (sub-)model that an error location points into."""
     m = model
     for part in loc[:-1]:
-        if m is None or not isinstance(part, str):
-            continue
-        f = m.model_fields.get(part)
-        if f is None:
+        if isinstance(m, type) and issubclass(m, BaseModel):
+            f = m.model_fields.get(part) if isinstance(part, str) else None
+            if f is None:
+                return []
+            m = f.annotation
+        else:
+            m = _model_of(m, part)
+            if m is None:
+                return []
+    while not (isinstance(m, type) and issubclass(m, BaseModel)):   # a dict or union one level on
+        m = _model_of(m, None) if m is not None else None
+        if m is None or m is dict:
             return []
-        ann = f.annotation
-        m = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
-    return [k for k in (m.model_fields if m else {}) if k not in ("FoamFile", "type")]
+    return [k for k in m.model_fields if k not in ("FoamFile", "type")]
 
 
 def format_validation(err: ValidationError, model, prefix: str = "") -> list[tuple[str, str]]:
@@ -58,13 +88,17 @@ def format_validation(err: ValidationError, model, prefix: str = "") -> list[tup
                                                  and len(e["loc"]) > 1))
         key = ".".join(str(x) for x in ((prefix,) if prefix else ()) + loc)
         if e["type"] == "extra_forbidden":
-            valid = _fields_of(model, loc)
+            valid = _fields_of(model, tuple(e["loc"]))
             msg = f"unknown key '{loc[-1]}'" + (f"; valid keys are: ({' '.join(valid)})" if valid else "")
         elif e["type"] == "missing":
             msg = "required key is missing"
+        elif e["type"] == "union_tag_invalid":
+            ctx = e.get("ctx", {})
+            tags = str(ctx.get("expected_tags", "")).replace("'", "").replace(",", "")
+            msg = f"unknown type '{ctx.get('tag')}'; valid types are: ({tags})"
         else:
-            msg = e["msg"]
-            if "input" in e and not isinstance(e["input"], dict):
+            msg = e["msg"].removeprefix("Value error, ")
+            if "input" in e and not isinstance(e["input"], dict) and e["type"] != "value_error":
                 msg += f" (got {e['input']!r})"
         out.append((key, msg))
     return out
@@ -202,4 +236,4 @@ def check_geometry(c: Case) -> None:
             if np.any(np.asarray(corner) < lo - tol) or np.any(np.asarray(corner) > hi + tol):
                 raise CaseError("system/particleDict", f"fluid.{name}.{label}",
                                 f"the fluid block corner {tuple(corner)} lies outside the walls "
-                                f"(their extent is {tuple(lo)} to {tuple(hi)})")
+                                f"(their extent is ({lo[0]:g} {lo[1]:g}) to ({hi[0]:g} {hi[1]:g}))")

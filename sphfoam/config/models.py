@@ -17,6 +17,39 @@ def _strip_dimensions(v):
     return v
 
 
+def _dimension_sets(v) -> list:
+    """The dimension sets ``[...]`` among an entry's tokens."""
+    from .foamdict import Dimensions
+
+    return [x for x in v if isinstance(x, Dimensions)] if isinstance(v, (list, tuple)) else []
+
+
+def check_dimensions(v, expected: tuple, unit: str):
+    """An entry's dimension set, where it gives one, must be ``expected``
+    (OpenFOAM's order: mass length time temperature moles current luminosity)."""
+    for dims in _dimension_sets(v):
+        got = tuple(float(x) for x in dims)
+        want = tuple(float(x) for x in expected)
+        if got[:len(want)] != want[:len(got)] or any(got[len(want):]) or any(want[len(got):]):
+            raise ValueError(f"dimensions {dims} are not {unit}: expected "
+                             f"[{' '.join(str(x) for x in expected)}]")
+    return v
+
+
+def _vec2(v):
+    """``(x y)``, or ``(x y 0)`` as OpenFOAM writes a 2D vector: a third
+    component must be 0 (sphfoam is 2D), not dropped silently."""
+    if isinstance(v, (list, tuple)) and len(v) == 3:
+        z = v[2]
+        if isinstance(z, bool) or not isinstance(z, (int, float)):
+            raise ValueError(f"the third component of {tuple(v)} is not a number")
+        if z != 0:
+            raise ValueError(f"the z component of {tuple(v)} is {z}: sphfoam is 2D, so z must be 0 "
+                             f"(or give two components)")
+        return tuple(v[:2])
+    return v
+
+
 def _foam_bool(v):
     if isinstance(v, str) and v.lower() in ("on", "off", "yes", "no", "true", "false", "y", "n"):
         return v.lower() in ("on", "yes", "true", "y")
@@ -25,7 +58,12 @@ def _foam_bool(v):
 
 Scalar = Annotated[float, BeforeValidator(_strip_dimensions)]
 FoamBool = Annotated[bool, BeforeValidator(_foam_bool)]
-Vec2 = Annotated[tuple[float, float], BeforeValidator(lambda v: tuple(v[:2]) if isinstance(v, (list, tuple)) and len(v) == 3 else v)]
+Vec2 = Annotated[tuple[float, float], BeforeValidator(_vec2)]
+Density = Annotated[float, BeforeValidator(_strip_dimensions),
+                    BeforeValidator(lambda v: check_dimensions(v, (1, -3, 0, 0, 0, 0, 0), "a density (kg/m^3)"))]
+Viscosity = Annotated[float, BeforeValidator(_strip_dimensions),
+                      BeforeValidator(lambda v: check_dimensions(v, (0, 2, -1, 0, 0, 0, 0),
+                                                                 "a kinematic viscosity (m^2/s)"))]
 
 
 class Strict(BaseModel):
@@ -71,6 +109,12 @@ class ControlDict(Strict):
             raise ValueError(f"endTime ({self.endTime}) must be after startTime ({self.startTime})")
         if self.writeControl == "timeStep" and self.writeInterval != int(self.writeInterval):
             raise ValueError("with writeControl timeStep, writeInterval is a whole number of steps")
+        if not self.adjustTimeStep and self.deltaT > self.maxDeltaT:
+            raise ValueError(f"adjustTimeStep no runs at deltaT ({self.deltaT:g} s), which is above maxDeltaT "
+                             f"({self.maxDeltaT:g} s), its cap: lower deltaT or raise maxDeltaT")
+        negative = [w for w in self.writeTimes if w < 0]
+        if negative:
+            raise ValueError(f"writeTimes {negative} are negative: times run from 0")
         return self
 
 
@@ -162,8 +206,8 @@ class ParticleDict(Strict):
 
 class TransportProperties(Strict):
     FoamFile: dict | None = None
-    rho: Scalar = Field(1000.0, gt=0, **_units("kg/m^3", "reference density rho0"))
-    nu: Scalar = Field(1e-6, ge=0, **_units("m^2/s", "laminar kinematic viscosity nu0"))
+    rho: Density = Field(1000.0, gt=0, **_units("kg/m^3", "reference density rho0"))
+    nu: Viscosity = Field(1e-6, ge=0, **_units("m^2/s", "laminar kinematic viscosity nu0"))
     transportModel: str | None = None
 
 
@@ -171,3 +215,8 @@ class Gravity(Strict):
     FoamFile: dict | None = None
     dimensions: Any = None
     value: Vec2 = Field((0.0, -9.81), **_units("m/s^2", "gravitational acceleration"))
+
+    @field_validator("dimensions", mode="before")
+    @classmethod
+    def _acceleration(cls, v):
+        return check_dimensions([v], (0, 1, -2, 0, 0, 0, 0), "an acceleration (m/s^2)")

@@ -43,7 +43,9 @@ class ProbeFileWriter:
     With ``fsync=True`` each row is also forced to the storage device.
     """
 
-    def __init__(self, path, locations, fsync: bool = False):
+    def __init__(self, path, locations, fsync: bool = False, header: tuple[str, ...] = ()):
+        """``header``: lines written first, each as a ``# `` comment (what the
+        columns are, units); readers skip them as OpenFOAM's do."""
         loc = np.asarray(locations, dtype=np.float64)
         if loc.ndim != 2 or loc.shape[1] not in (2, 3):
             raise ValueError(f"locations must have shape (M, 2) or (M, 3), got {loc.shape}")
@@ -54,8 +56,9 @@ class ProbeFileWriter:
         if parent:
             os.makedirs(parent, exist_ok=True)
         m = len(self.locations)
-        lines = [f"# Probe {i} ({_g(x)} {_g(y)} {_g(z)})"
-                 for i, (x, y, z) in enumerate(self.locations)]
+        lines = [f"# {h}" for h in header]
+        lines += [f"# Probe {i} ({_g(x)} {_g(y)} {_g(z)})"
+                  for i, (x, y, z) in enumerate(self.locations)]
         lines.append("#" + "Probe".rjust(_W - 1) + "".join(" " + str(i).rjust(_W) for i in range(m)))
         lines.append("#" + "Time".rjust(_W - 1))
         self._f = open(self.path, "w", encoding="utf-8")

@@ -331,7 +331,9 @@ def martin_moyce_variant(src: Path, dst: Path, d0: float = MM_A / 20, T_end: flo
     return run_variant(src, dst, {"system/particleDict": {"d0": f"{d0:.6g}", "columnWidth": f"{MM_A:.6g}",
                                                           "columnHeight": f"{2 * MM_A:.6g}", "tankLength": "0.5"},
                                   "system/controlDict": {"endTime": f"{t_end:.6g}", "writeInterval": f"{t_end:.6g}",
-                                                         "probeLocations": MM_SENSORS}},
+                                                         "probeLocations": MM_SENSORS,
+                                                         # the wallLevel gauges inside the 0.5 m tank
+                                                         "locations": "(0.496 0.3)"}},
                        label={"method": "CISPH-HS-ASA", "d0": d0, "case": "martinMoyce"})
 
 
