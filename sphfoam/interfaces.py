@@ -90,7 +90,11 @@ class Kernel(Plugin):
         raise NotImplementedError
 
     def w_at_zero(self) -> float:
-        return float(self.evaluate(np.zeros(1))[0][0])
+        """W(0), the self term of Eq. 3; evaluated once per kernel (its h is fixed)."""
+        w0 = self.__dict__.get("_w_at_zero")
+        if w0 is None:
+            w0 = self.__dict__["_w_at_zero"] = float(self.evaluate(np.zeros(1))[0][0])
+        return w0
 
 
 class GradientCorrection(Plugin):
@@ -162,7 +166,7 @@ class LinearSolver(Plugin):
 
 
 class ParticleShifting(Plugin):
-    """Moves fluid particles a little, on top of the Eq. 4 update, to keep their
+    """Moves fluid particles a little, on top of the position update (projection.py step 13), to keep their
     distribution regular (not in the paper; Xu, Stansby & Laurence 2009 proposed
     the first, non-Fickian shifting; Lind et al. 2012 the Fickian one).
     ``displacement(state, free_surface)`` is called after the free surface is

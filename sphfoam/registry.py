@@ -158,7 +158,11 @@ class PluginSystem:
                 spec = importlib.util.spec_from_file_location(modname, path)
                 module = importlib.util.module_from_spec(spec)
                 sys.modules[modname] = module
-                spec.loader.exec_module(module)
+                try:
+                    spec.loader.exec_module(module)
+                except BaseException:   # a retry must import it again, not find it half-built
+                    sys.modules.pop(modname, None)
+                    raise
             self._register_module(module, f"case lib {path.name}")
         else:
             self._register_module(importlib.import_module(lib), f"lib {lib}")

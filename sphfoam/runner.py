@@ -296,8 +296,7 @@ def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
 def check_function_objects(case: Case, ps: ParticleSet) -> None:
     """Each function object's ``check`` on the particles (before anything is written)."""
     for fo in case.function_objects:
-        if hasattr(fo, "check"):
-            fo.check(ps, case)
+        fo.check(ps, case)
 
 
 def restart_point(scheme: Scheme) -> None:
@@ -421,8 +420,15 @@ def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = Non
     log(f"  ready in {time.perf_counter() - tc:.2f} s")
     if fresh:   # the start directory holds this run's initial state, not an earlier run's
         writer.write(run)
-    for fo in case.function_objects:
-        fo.start(run)
+    started = []
+    try:
+        for fo in case.function_objects:
+            fo.start(run)
+            started.append(fo)
+    except BaseException:   # the ones started close their files
+        for fo in started:
+            fo.end(run)
+        raise
     t_write = next_write_time(case, t)
     show_bar = sys.stdout.isatty() if progress is None else progress
     bar = _progress(show_bar, t, ctl.endTime)

@@ -56,6 +56,10 @@ CASES = [
      ["constant/g", "'dimensions'", "not an acceleration"]),
     ("constant/g", "value       (0 -9.81 0);", "value       (0 -9.81 1);",
      ["constant/g", "'value'", "z component", "sphfoam is 2D"]),
+    ("system/sphSchemes", "method      ISPH-HS;", "method ISPH-HS; freeSurface { type asa; lowerBound 0.995; }",
+     ["system/sphSchemes", "freeSurface", "lowerBound (0.995) must be below beta (0.99)"]),
+    ("system/controlDict", "mode            interpolated;", "mode            interpolated; writeControl timeStep; writeInterval 0.5;",
+     ["system/controlDict", "functions.probesInside", "writeInterval 0.5", "whole number of steps"]),
     ("system/particleDict", "dummyLayers 2;", "dummyLayer 2;",
      ["system/particleDict", "walls.tank.dummyLayer", "unknown key", "dummyLayers dummySide"]),
     ("system/particleDict", "type        polyline;", "type        polyLine;",
@@ -166,6 +170,28 @@ def test_a_restart_past_end_time_says_so(copy_case, capsys):
     _set(case, "endTime 0.002;", "endTime 0.004;")
     assert main(["run", str(case), "--no-progress"]) == 0
     assert "the run is complete" in capsys.readouterr().out
+
+
+def test_an_override_without_type_keeps_the_methods_plugin(copy_case, capsys):
+    """``freeSurface { wallTest fluidNeighbours; }`` changes a setting of the
+    method's own detector (Eq. 9 for ISPH-HS, ASA for CISPH-HS-ASA); with a
+    type it selects another plugin; a key the method's plugin lacks names it."""
+    from sphfoam.config.case import load_case
+
+    for method, detector in (("ISPH-HS", "densityThreshold"), ("CISPH-HS-ASA", "asa")):
+        case = copy_case("hydrostatic", {"system/sphSchemes": [
+            ("method      ISPH-HS;", f"method {method}; freeSurface {{ wallTest fluidNeighbours; beta 0.97; }}")]},
+            dest=method)
+        fs = load_case(case).free_surface
+        assert (fs.type_name, fs.settings.wallTest, fs.settings.beta) == (detector, "fluidNeighbours", 0.97)
+    case = copy_case("hydrostatic", {"system/sphSchemes": [
+        ("method      ISPH-HS;", "method ISPH-HS; freeSurface { type asa; }")]}, dest="typed")
+    assert load_case(case).free_surface.type_name == "asa"
+    case = copy_case("hydrostatic", {"system/sphSchemes": [
+        ("method      ISPH-HS;", "method ISPH-HS; freeSurface { alphaByD0 2; }")]}, dest="bad")
+    assert main(["check", str(case)]) == 2
+    err = capsys.readouterr().err
+    assert "freeSurface.alphaByD0" in err and "unknown key" in err and "wallTest" in err
 
 
 def test_help_lists_categories_and_types(capsys):

@@ -44,7 +44,7 @@ from typing import Literal
 
 import numba as nb
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from sphfoam.interfaces import FreeSurfaceDetector, PluginSettings
 from sphfoam.particles import DUMMY, FLUID, WALL
@@ -103,6 +103,13 @@ class ASASettings(PluginSettings):
                             "wall only (tangential), free surface only with no interior fluid particle "
                             "in the support (fluidNeighbours), or into the PPE by eq19 and out of it by "
                             "fluidNeighbours (hysteresis)")
+    @model_validator(mode="after")
+    def _band(self):
+        if self.lowerBound >= self.beta:
+            raise ValueError(f"lowerBound ({self.lowerBound:g}) must be below beta ({self.beta:g}): Eq. 19 "
+                             f"decides only between them")
+        return self
+
     applyTo: Literal["all", "walls"] = Field(
         "all", description="particles Eq. 19 may keep in the PPE: fluid and wall (all, the paper) or wall "
                            "particles only (walls: fluid particles keep Eq. 9 alone)")

@@ -54,6 +54,13 @@ class ProbesSettings(PluginSettings):
         return [v] if isinstance(v, str) else v
 
     @model_validator(mode="after")
+    def _whole_steps(self):
+        if self.writeControl == "timeStep" and (self.writeInterval < 1 or self.writeInterval != int(self.writeInterval)):
+            raise ValueError(f"writeInterval {self.writeInterval:g}: with writeControl timeStep it is a whole "
+                             f"number of steps, 1 or more")
+        return self
+
+    @model_validator(mode="after")
     def _free_surface_on_particles(self):
         if "freeSurface" in self.fields and self.mode != "wallParticle":
             raise ValueError("fields: freeSurface is a particle flag; sample it with mode wallParticle")

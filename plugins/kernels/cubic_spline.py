@@ -1,4 +1,5 @@
-"""Monaghan's cubic B-spline (2D), support 2h; the usual Shao & Lo / CISPH choice."""
+"""Monaghan's cubic B-spline (2D), support 2h; the usual Shao & Lo / CISPH choice:
+the W_ij of Eqs. 3-7 (h = 1.2 d0 in the paper)."""
 from __future__ import annotations
 
 import numba as nb

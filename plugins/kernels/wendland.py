@@ -1,4 +1,4 @@
-"""Wendland C2 kernel (2D), support 2h."""
+"""Wendland C2 kernel (2D), support 2h: an alternative W_ij for Eqs. 3-7 (not the paper's)."""
 from __future__ import annotations
 
 import numba as nb

@@ -1,4 +1,6 @@
-"""Linear solvers for the PPE. Each reports iterations and the true residual."""
+"""Linear solvers for the PPE: the system A p = -b of the Eq. 7 Laplacian with the
+Eq. 8 or Eq. 16 source (``sphfoam/operators/laplacian.py``). Each reports
+iterations and the true residual."""
 from sphfoam import hookimpl
 
 from .amg import AMGSolver

@@ -1,4 +1,4 @@
-"""No shifting: particles move by Eq. 4 alone, as in the paper. The step skips
+"""No shifting: particles move by the step's position update alone (projection.py step 13, Shao & Lo 2003), as in the paper. The step skips
 the shifting pass entirely (``active`` is False), so it costs nothing."""
 from sphfoam.interfaces import ParticleShifting, PluginSettings
 

@@ -194,8 +194,8 @@ def load_case(case_dir, plugins: PluginSystem | None = None) -> Case:
     choice = dict(preset.choices)
     for key in ("gradientCorrection", "sourceTerm", "freeSurface"):
         override = getattr(c.schemes, key)
-        if override is not None:
-            choice[key] = override
+        if override is not None:   # with a type: another plugin; without: the preset's, with these settings
+            choice[key] = override if "type" in override else {**choice[key], **override}
     c.kernel = c.make("kernel", c.schemes.kernel, sch, "kernel")
     c.correction = c.make("gradientCorrection", choice["gradientCorrection"], sch, "gradientCorrection")
     c.source = c.make("sourceTerm", choice["sourceTerm"], sch, "sourceTerm")

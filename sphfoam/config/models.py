@@ -130,9 +130,11 @@ class SphSchemes(Strict):
     method: str = Field("CISPH-HS-ASA", description="a method preset (paper Table 1); see `sphfoam plugins`")
     hByD0: float = Field(1.2, gt=0.5, le=3, **_units("-", "smoothing length h / d0 (paper: 1.2)"))
     kernel: dict = Field({"type": "cubicSpline"}, description="kernel { type ...; }")
-    gradientCorrection: dict | None = Field(None, description="overrides the method's choice")
-    sourceTerm: dict | None = Field(None, description="overrides the method's choice")
-    freeSurface: dict | None = Field(None, description="overrides the method's choice")
+    gradientCorrection: dict | None = Field(None, description="overrides the method's choice (with a type: "
+                                            "another plugin; without: the method's, with these settings)")
+    sourceTerm: dict | None = Field(None, description="overrides the method's choice (as gradientCorrection)")
+    freeSurface: dict | None = Field(None, description="overrides the method's choice (as gradientCorrection: "
+                                     "freeSurface { wallTest fluidNeighbours; } keeps the method's detector)")
     additionalSources: dict[str, dict] = Field({}, description="extra PPE source terms, summed (e.g. Eq. 17)")
     particleShifting: dict = Field({"type": "none"}, description="particleShifting { type none|fickian; } "
                                    "(not in the paper; none: off, no cost)")

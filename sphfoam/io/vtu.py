@@ -149,7 +149,8 @@ def read_vtu(path) -> tuple[np.ndarray, dict, dict]:
     back as (N, 3), bool arrays as uint8. Field data with a single tuple and
     component is returned as a numpy scalar, otherwise as an array.
     """
-    data = open(os.fspath(path), "rb").read()
+    with open(os.fspath(path), "rb") as f:
+        data = f.read()
     i = data.find(b"<AppendedData")
     if i < 0:
         raise ValueError(f"{path}: no <AppendedData> block")
