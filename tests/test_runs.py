@@ -91,12 +91,9 @@ def test_hydrostatic_isph_within_paper_error(copy_case):
     assert abs(err) < 0.025  # paper §4.1: ISPH about 2.25 %
 
 
-def test_sinusoidal_source_pressure_follows_design(copy_case):
-    """Paper §4.2 with ISPH-HS: about 2000 Pa oscillation at T_st = 0.02 s.
-
-    Under Eq. 16 the pressure responds to the increment of the Eq. 17 addition
-    (tutorials/hydrostaticSinusoidal/README.md):
-    dp = rho h^2 A_st sin(pi dt/T) cos(2 pi t/T - pi dt/T), 2000 Pa for A_st = 23.57."""
+def _sinusoidal_run(copy_case):
+    """The hydrostaticSinusoidal case to 0.5 s, and the amplitude [Pa] and phase
+    [deg] of the pressure at A at T_st = 0.02 s, fitted over 0.2-0.5 s."""
     case = copy_case("hydrostaticSinusoidal",
                      {"system/controlDict": [("endTime         1.0;", "endTime 0.5;")]})
     _run(case)
@@ -105,8 +102,16 @@ def test_sinusoidal_source_pressure_follows_design(copy_case):
     w = 2 * np.pi / 0.02
     M = np.c_[np.ones(sel.sum()), np.sin(w * t[sel]), np.cos(w * t[sel])]
     (_, a, b), *_ = np.linalg.lstsq(M, p[sel, 0], rcond=None)
-    amp = math.hypot(a, b)
-    phase = math.degrees(math.atan2(b, a))
+    return case, math.hypot(a, b), math.degrees(math.atan2(b, a))
+
+
+def test_sinusoidal_source_pressure_follows_design(copy_case):
+    """Paper §4.2 with ISPH-HS: about 2000 Pa oscillation at T_st = 0.02 s.
+
+    Under Eq. 16 the pressure responds to the increment of the Eq. 17 addition
+    (tutorials/hydrostaticSinusoidal/README.md):
+    dp = rho h^2 A_st sin(pi dt/T) cos(2 pi t/T - pi dt/T), 2000 Pa for A_st = 23.57."""
+    case, amp, phase = _sinusoidal_run(copy_case)
     schemes = parse_file(case / "system/sphSchemes")["additionalSources"]
     (source,) = schemes.values()
     dt, h, A = 5e-4, 1.04, float(source["amplitude"])
@@ -133,17 +138,10 @@ def test_sinusoidal_excess_is_the_operators_response_on_the_frozen_lattice(copy_
                                                   TUTORIALS / "hydrostaticSinusoidal/study.py")
     study = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(study)
-    case = copy_case("hydrostaticSinusoidal",
-                     {"system/controlDict": [("endTime         1.0;", "endTime 0.5;")]})
-    linear = study.response(case)
-    _run(case)
-    _, t, p = read_probe_file(case / "postProcessing/probes/0/p")
-    sel = t > 0.2
-    w = 2 * np.pi / 0.02
-    M = np.c_[np.ones(sel.sum()), np.sin(w * t[sel]), np.cos(w * t[sel])]
-    (_, a, b), *_ = np.linalg.lstsq(M, p[sel, 0], rcond=None)
-    assert abs(math.hypot(a, b) / linear["amplitude"] - 1) < 0.05
-    assert abs(math.degrees(math.atan2(b, a)) - linear["phase"]) < 3.0
+    linear = study.response(TUTORIALS / "hydrostaticSinusoidal")
+    _, amp, phase = _sinusoidal_run(copy_case)
+    assert abs(amp / linear["amplitude"] - 1) < 0.05
+    assert abs(phase - linear["phase"]) < 3.0
     n_inner, inner = linear["regions"]["fluid, 3 rows or more from every boundary"]
     assert n_inner > 100 and abs(inner - 1) < 0.005
 
