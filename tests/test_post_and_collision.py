@@ -108,28 +108,36 @@ def test_scheme_variant_names_the_options_and_refuses_asa_options_for_other_meth
 
 @pytest.mark.parametrize("tutorial", ["damBreakHu", "flipThrough"])
 def test_a_variants_appended_entries_override_the_shipped_case(copy_case, tutorial):
-    """``SHIPPED`` is what the tutorials select, and ``run_variant``'s appended
-    entries replace the case's own (the last entry of a dictionary wins)."""
+    """``shipped_options`` is what each tutorial selects (the dam break: the
+    paper's wall test; the flume: ``wallTest fluidNeighbours``), and
+    ``run_variant``'s appended entries replace the case's own choices."""
     from sphfoam.config.case import load_case
-    from sphfoam.post.variants import _PAPER_WALL_TEST, SHIPPED, scheme_variant
+    from sphfoam.post.variants import _PAPER_WALL_TEST, SHIPPED, scheme_variant, shipped_options
 
     case = copy_case(tutorial)
     shipped = load_case(case)
-    assert shipped.schemes.clipNegativePressure == (SHIPPED["clipNegativePressure"] == "yes")
-    assert shipped.shifting.type_name == SHIPPED["particleShifting"]
+    own = shipped_options(case)
+    assert shipped.schemes.clipNegativePressure == (own["clipNegativePressure"] == "yes") is True
+    assert shipped.shifting.type_name == own["particleShifting"] == "none"
     method = {"damBreakHu": "CISPH-HS-ASA", "flipThrough": "CISPH-HS"}[tutorial]
     detector = {"damBreakHu": "asa", "flipThrough": "densityThreshold"}[tutorial]
-    assert shipped.free_surface.type_name == detector
-    assert SHIPPED["wallTest"] == "paper"
-    assert shipped.free_surface.settings.wallTest == _PAPER_WALL_TEST[detector]   # the paper's, as shipped
-    assert shipped.free_surface.settings.wallTest == type(shipped.free_surface).Settings().wallTest   # its default
-    _, _, append = scheme_variant(method, {"particleShifting": "fickian", "clipNegativePressure": "no",
-                                           "wallTest": "fluidNeighbours"})
+    wall = {"damBreakHu": _PAPER_WALL_TEST["asa"], "flipThrough": "fluidNeighbours"}[tutorial]
+    assert shipped.free_surface.type_name == detector and shipped.free_surface.settings.wallTest == wall
+    assert own == (SHIPPED if tutorial == "damBreakHu" else {**SHIPPED, "wallTest": "fluidNeighbours"})
+    assert scheme_variant(method, own, own) == (None, "", None)          # the case as shipped: no variant
+    other = "hysteresis"
+    _, _, append = scheme_variant(method, {**own, "particleShifting": "fickian", "clipNegativePressure": "no",
+                                           "wallTest": other}, own)
     sch = case / "system/sphSchemes"
-    sch.write_text(sch.read_text() + "\n" + append["system/sphSchemes"] + "\n")
+    text = sch.read_text()
+    sch.write_text(text + "\n" + append["system/sphSchemes"] + "\n")
     varied = load_case(case)
     assert varied.schemes.clipNegativePressure is False and varied.shifting.type_name == "fickian"
-    assert varied.free_surface.type_name == detector and varied.free_surface.settings.wallTest == "fluidNeighbours"
+    assert varied.free_surface.type_name == detector and varied.free_surface.settings.wallTest == other
+    label, _, append = scheme_variant(method, {**own, "wallTest": "paper"}, own)   # back to the paper's
+    sch.write_text(text + "\n" + (append or {}).get("system/sphSchemes", "") + "\n")
+    assert load_case(case).free_surface.settings.wallTest == _PAPER_WALL_TEST[detector]
+    assert (label is None) == (tutorial == "damBreakHu")
 
 
 def test_a_regenerated_table_keeps_the_rows_of_runs_not_on_disk(tmp_path):

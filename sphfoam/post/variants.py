@@ -184,7 +184,24 @@ def _surface_choices(detector: str, key: str) -> list[str]:
     return list(get_args(field.annotation)) if field is not None else []
 
 
-def scheme_variant(method: str, options: dict | None = None) -> tuple[str | None, str, dict | None]:
+def shipped_options(case_dir: Path) -> dict:
+    """``SHIPPED`` as the case in ``case_dir`` sets it: the ``wallTest`` and
+    ``applyTo`` of its ``freeSurface`` entry, its ``particleShifting`` type and
+    ``clipNegativePressure`` (the flume ships ``wallTest fluidNeighbours``)."""
+    from ..config.case import load_case
+
+    case = load_case(case_dir)
+    s = case.schemes
+    own = dict(s.freeSurface or {})
+    wall = own.get("wallTest", "paper")
+    return {"wallTest": "paper" if wall in _PAPER_WALL_TEST.values() else wall,
+            "applyTo": own.get("applyTo", SHIPPED["applyTo"]),
+            "particleShifting": s.particleShifting.get("type", "none"),
+            "clipNegativePressure": "yes" if s.clipNegativePressure else "no"}
+
+
+def scheme_variant(method: str, options: dict | None = None,
+                   shipped: dict | None = None) -> tuple[str | None, str, dict | None]:
     """An ensemble member's scheme ``options`` ({"applyTo": "walls", ...}, keys of
     ``SHIPPED``) that differ from the shipped case's, as (label "wallTest
     tangential; applyTo walls" or None, run-name tag, and ``run_variant``'s
@@ -194,8 +211,12 @@ def scheme_variant(method: str, options: dict | None = None) -> tuple[str | None
     ``tangential`` and ``applyTo walls`` are the asa detector's (CISPH-HS-ASA),
     ``fluidNeighbours`` and ``hysteresis`` fit both; ``particleShifting`` (a
     type) and ``clipNegativePressure`` fit every method. An appended entry
-    overrides the case's (the last entry wins)."""
+    merges into the case's, its keys winning (the dictionary parser merges a
+    repeated sub-dictionary, as OpenFOAM does). ``shipped``: the case's own
+    choices (``shipped_options``; default ``SHIPPED``, the paper's wall test)."""
     from ..registry import get_registry
+
+    shipped = shipped or SHIPPED
 
     unknown = set(options or {}) - set(SHIPPED)
     if unknown:
@@ -204,13 +225,15 @@ def scheme_variant(method: str, options: dict | None = None) -> tuple[str | None
     options = dict(options or {})
     if options.get("wallTest") == _PAPER_WALL_TEST.get(detector):
         options["wallTest"] = "paper"
-    changed = {k: v for k, v in options.items() if v != SHIPPED[k]}
+    changed = {k: v for k, v in options.items() if v != shipped[k]}
     if not changed:
         return None, "", None
     surface = {k: v for k, v in changed.items() if k in _SURFACE}
+    if surface.get("wallTest") == "paper":   # back to the detector's own, from a case that ships another
+        surface["wallTest"] = _PAPER_WALL_TEST.get(detector, "paper")
     for key, value in surface.items():
         valid = _surface_choices(detector, key)
-        if value in valid:
+        if value in valid or (key == "wallTest" and value == _PAPER_WALL_TEST.get(detector)):
             continue
         other = "densityThreshold" if detector == "asa" else "asa"
         hint = (f" (an option of the {other} detector, "
@@ -233,7 +256,7 @@ def scheme_variant(method: str, options: dict | None = None) -> tuple[str | None
     return label, variant_tag(label), {"system/sphSchemes": "\n".join(text)}
 
 
-def add_variant_options(parser) -> None:
+def add_variant_options(parser, shipped: dict | None = None) -> None:
     """``--wall-test`` (eq19 and tangential: CISPH-HS-ASA only; density: the others), ``--apply-to`` (CISPH-HS-ASA only), ``--shifting`` (any
     installed ``particleShifting`` type) and ``--clip-negative`` of an
     ``ensemble`` subcommand; ``variant_options`` reads them back."""
@@ -241,10 +264,11 @@ def add_variant_options(parser) -> None:
 
     parser.add_argument("--wall-test", choices=["paper", "eq19", "density", "tangential", "fluidNeighbours",
                                                 "hysteresis"],
-                        default=SHIPPED["wallTest"],
+                        default=(shipped or SHIPPED)["wallTest"],
                         help="the test of wall particles: paper (the method's own: eq19 for ASA, density "
                              "(Eq. 9) for the others), tangential (ASA only), fluidNeighbours or hysteresis "
-                             "(any method); the last three not in the paper")
+                             "(any method); the last three not in the paper (default: the case's, "
+                             f"{(shipped or SHIPPED)['wallTest']})")
     parser.add_argument("--apply-to", choices=["all", "walls"], default=SHIPPED["applyTo"],
                         help="particles ASA's Eq. 19 applies to (walls: not in the paper)")
     parser.add_argument("--shifting", choices=get_registry().names("particleShifting"),
@@ -259,9 +283,9 @@ def variant_options(args) -> dict:
             "clipNegativePressure": args.clip_negative}
 
 
-def check_variant_options(ap, args) -> None:
+def check_variant_options(ap, args, shipped: dict | None = None) -> None:
     """Stop an ``ensemble`` command whose options do not fit its method."""
     try:
-        scheme_variant(args.method, variant_options(args))
+        scheme_variant(args.method, variant_options(args), shipped)
     except ValueError as e:
         ap.error(str(e))

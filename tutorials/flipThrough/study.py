@@ -34,8 +34,8 @@ from sphfoam.io.probefile import read_probe_file
 from sphfoam.post.signals import false_zeros, false_zeros_under_water, submerged_samples
 from sphfoam.post.tables import merge_rows, write_sections
 from sphfoam.post.variants import (add_ensemble_commands, add_variant_options, check_variant_options,
-                                   completed_members, scheme_variant, variant_options, run_members, run_study,
-                                   run_variant, set_entry)
+                                   completed_members, scheme_variant, shipped_options, variant_options,
+                                   run_members, run_study, run_variant, set_entry)
 
 HERE = Path(__file__).resolve().parent
 RUNS = HERE / "runs"
@@ -66,7 +66,7 @@ def run_one(method: str, d0: float, end_time: float | None, seed: int | None = N
     member in runs_ensemble/ (fluid particles offset at random by at most
     ``jitter`` d0; seed 0 with jitter 0 is the unperturbed run), optionally with
     scheme options other than the shipped case's (``scheme_variant``; members only)."""
-    variant, tag, append = scheme_variant(method, options)
+    variant, tag, append = scheme_variant(method, options, shipped_options(HERE))
     if variant and seed is None:
         raise ValueError("scheme options other than the shipped case's are for ensemble members (runs_ensemble/)")
     dst = run_dir(method, d0) if seed is None else ENSEMBLE / f"{method}_d0{d0:g}{tag}_seed{seed}"
@@ -735,7 +735,7 @@ def main() -> None:
     s.add_argument("--d0", type=float, default=0.005)
     sub.add_parser("report")
     add_ensemble_commands(sub, METHODS, "CISPH-HS", 0.005, members=4)
-    add_variant_options(sub.choices["ensemble"])
+    add_variant_options(sub.choices["ensemble"], shipped_options(HERE))
     c = sub.add_parser("calibrate", help="a calibration trial with another wall position and shelf depth")
     c.add_argument("--wall", type=float, nargs="+", required=True, help="x of the wall [m]")
     c.add_argument("--shelf", type=float, default=0.07, help="water depth on the shelf [m]")
@@ -777,7 +777,7 @@ def main() -> None:
     elif a.cmd == "snapshots":
         snapshots(a.d0, a.methods)
     elif a.cmd == "ensemble":
-        check_variant_options(ap, a)
+        check_variant_options(ap, a, shipped_options(HERE))
         run_members(lambda k: run_one(a.method, a.d0, None, seed=k, jitter=a.jitter, options=variant_options(a)),
                     range(a.first_seed, a.first_seed + a.members), a.jobs)
     elif a.cmd == "ensembleReport":
