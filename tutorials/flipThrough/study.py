@@ -396,6 +396,13 @@ def impacting_crest_start(run: Path) -> float:
     return float(parse_file(run / "system/controlDict")["endTime"]) - 1.0
 
 
+def reached_impact(run: Path) -> bool:
+    """Whether the run's record reaches its impacting crest (a run that stopped
+    before it has no impact to measure)."""
+    _, t, _, _ = pressures(run)
+    return len(t) > 0 and t[-1] >= impacting_crest_start(run)
+
+
 def jet_time(run: Path, after: float = 0.0) -> float:
     """First time after ``after`` that the surface at the gauge next to the wall
     (1 cm from it) rises 3 cm above still water: the up-rush of the impact
@@ -439,7 +446,7 @@ def snapshots(d0: float, methods) -> None:
     """Each run restarted around its impact with snapshots at t* = -800, 0, 200, 500."""
     for m in methods:
         run = run_dir(m, d0)
-        if not (run / "postProcessing/wallPressure/0/p").is_file():
+        if not (run / "postProcessing/wallPressure/0/p").is_file() or not reached_impact(run):
             continue
         t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
         times = [t0 + ts * T_UNIT for ts in SNAP_TSTAR]
@@ -648,7 +655,7 @@ def report() -> None:
     from sphfoam.post.snapshot import snapshot_png
 
     RESULTS.mkdir(exist_ok=True)
-    rows, fz, waves, traces = [], [], [], {}
+    rows, fz, waves, traces, short = [], [], [], {}, []
     for run in sorted(RUNS.glob("*_d0*")):
         if run.name.endswith("_snap") or not (run / "summary.json").is_file():
             continue
@@ -656,6 +663,10 @@ def report() -> None:
             continue
         info = json.loads((run / "summary.json").read_text())
         m, d0 = info["method"], info["d0"]
+        if not reached_impact(run):
+            short.append(f"- {m}, d0 = {d0:g} m: stopped before its impacting crest ({info.get('failure')}); "
+                         f"no peaks")
+            continue
         imp = impact(run)
         p, wet, t0, window, peaks = imp["p"], imp["wet"], imp["t0"], imp["window"], imp["peaks"]
         traces[(m, d0)] = (imp["tstar"], p / (RHO * G * H_F))
@@ -702,6 +713,7 @@ def report() -> None:
         lines.append(f"| {m} | {d0:g} | {n} | {steps} | {wall:.0f} | {ms:.1f} | " + " | ".join(f"{v:.2f}" for v in pk)
                      + f" | {PROBES[arg]} | {pa_max:.2f} at {ya:.2f} | {pp.get('P1', '-')} | {pp.get('P3', '-')} "
                      f"| {fail or '-'} |")
+    lines += ["\nRuns without an impact:\n\n" + "\n".join(short)] if short else []
     lines += ["\n## False zero-pressure samples, t* = -1800 ... 2200\n",
               "p = 0 while the sensor's wall particle has at least 5 fluid neighbours (submerged, as in "
               "damBreakHu) or at least as many as P1 has under still water at t = 0 (fully covered; 8 here); "
