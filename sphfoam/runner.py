@@ -226,47 +226,56 @@ class Writer:
         return final
 
 
-def clear_later_output(case: Case, overwrite: bool, log: Log) -> None:
-    """Before a run from ``startTime``: the time directories after it (and
-    their ``postProcessing/<function>/<time>`` folders) belong to an earlier
-    run. They would stay in the ``.pvd`` beside the new ones and be what
-    ``startFrom latestTime`` resumes, so the run stops with a message, or, with
-    ``overwrite``, removes them first."""
+def later_output(case: Case, overwrite: bool) -> list[Path]:
+    """Before a run from ``startTime``: the time directories after it belong to
+    an earlier run. They would stay in the ``.pvd`` beside the new ones and be
+    what ``startFrom latestTime`` resumes, so without ``overwrite`` the run
+    stops and names them; with it they are returned, for ``remove_output``
+    once the case has passed every check."""
     t0 = case.control.startTime
     eps = 1e-12 * max(1.0, abs(t0))
-    later = [(t, d) for t, d in list_time_dirs(case.path) if t > t0 + eps]
-    if not later:
-        return
-    names = [d.name for _, d in later]
-    shown = " ".join(names) if len(names) <= 6 else f"{' '.join(names[:3])} ... {' '.join(names[-2:])}"
-    if not overwrite:
+    later = [d for t, d in list_time_dirs(case.path) if t > t0 + eps]
+    if later and not overwrite:
         raise CaseError("system/controlDict", "startFrom",
-                        f"startFrom startTime, but {len(names)} time directories after startTime {t0:g} "
-                        f"from an earlier run are in {case.path} ({shown}); remove them, run with "
+                        f"startFrom startTime, but {len(later)} time directories after startTime {t0:g} "
+                        f"from an earlier run are in {case.path} ({_names(later)}); remove them, run with "
                         f"--overwrite to have them removed, or set startFrom latestTime to continue that run")
+    return later
+
+
+def _names(dirs: list[Path]) -> str:
+    names = [d.name for d in dirs]
+    return " ".join(names) if len(names) <= 6 else f"{' '.join(names[:3])} ... {' '.join(names[-2:])}"
+
+
+def remove_output(case: Case, dirs: list[Path], log: Log) -> None:
+    """``--overwrite``: remove an earlier run's time directories and their
+    ``postProcessing/<function>/<time>`` folders."""
+    if not dirs:
+        return
     post = case.path / "postProcessing"
-    for t, d in later:
+    for d in dirs:
         shutil.rmtree(d)
         for folder in post.glob(f"*/{d.name}") if post.is_dir() else []:
             shutil.rmtree(folder)
-    log(f"--overwrite: removed {len(names)} time directories of an earlier run ({shown})")
+    log(f"--overwrite: removed {len(dirs)} time directories of an earlier run ({_names(dirs)})")
 
 
-def starting_state(case: Case, log: Log, overwrite: bool = False) -> tuple[bool, ParticleSet, float, int]:
+def starting_state(case: Case, log: Log, overwrite: bool = False) -> tuple[list | None, ParticleSet, float, int]:
     """What a run starts from, with the checks that need the case directory's
-    time directories (``sphfoam check`` makes them too): whether it starts
-    afresh (then ``clear_later_output``), and the state, time and step
-    (``initial_state``); a restart past ``endTime`` is an error."""
+    time directories (``sphfoam check`` makes them too): on a fresh start the
+    earlier run's directories to remove (``later_output``; None on a restart),
+    and the state, time and step (``initial_state``); a restart past
+    ``endTime`` is an error."""
     ctl = case.control
     fresh = ctl.startFrom == "startTime" or not list_time_dirs(case.path)
-    if fresh:
-        clear_later_output(case, overwrite, log)
+    stale = later_output(case, overwrite) if fresh else None
     ps, t, step = initial_state(case, log)
     if t > ctl.endTime + 1e-12 * max(1.0, ctl.endTime):
         raise CaseError("system/controlDict", "endTime",
                         f"the latest time directory ({time_name(t, ctl.timePrecision)}) is after endTime "
                         f"({ctl.endTime:g}): there is nothing to run; raise endTime to continue the run")
-    return fresh, ps, t, step
+    return stale, ps, t, step
 
 
 def initial_state(case: Case, log: Log) -> tuple[ParticleSet, float, int]:
@@ -389,7 +398,8 @@ def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = Non
     got = got or _Signals()
     ctl = case.control
     scheme = scheme_from_case(case)
-    fresh, ps, t, step = starting_state(case, log, overwrite)
+    stale, ps, t, step = starting_state(case, log, overwrite)
+    fresh = stale is not None
     late = [w for w in ctl.writeTimes if w > ctl.endTime]
     if late:
         log(f"Note: writeTimes {' '.join(f'{w:g}' for w in late)} after endTime {ctl.endTime:g} "
@@ -398,6 +408,8 @@ def _run(case: Case, log: Log, progress: bool | None, got: _Signals | None = Non
         log(f"The latest time directory ({time_name(t, ctl.timePrecision)}) is at endTime: the run is "
             f"complete; raise endTime in system/controlDict to continue it")
     check_function_objects(case, ps)
+    if fresh:
+        remove_output(case, stale, log)   # only once the case has passed its checks
     counts = {k: int((ps.kind == v).sum()) for k, v in (("fluid", FLUID), ("wall", WALL), ("dummy", DUMMY))}
     log(f"Case {case.path}: method {case.method}; {ps.n} particles "
         f"({counts['fluid']} fluid, {counts['wall']} wall, {counts['dummy']} dummy), d0 = {case.setup.d0:g} m")

@@ -148,6 +148,11 @@ def test_a_rerun_from_start_time_stops_at_an_earlier_runs_time_directories(copy_
         assert frag in err, (frag, err)
     assert sorted(str(p.relative_to(case)) for p in case.rglob("*")) == before
     assert main(["check", str(case)]) == 2 and "--overwrite" in capsys.readouterr().err
+    _set(case, "probeLocations  ((0.52 0.04 0));", "probeLocations  ((5 0.04 0));")   # a case that fails its checks
+    assert main(["run", str(case), "--no-progress", "--overwrite"]) == 2
+    assert sorted(str(p.relative_to(case)) for p in case.rglob("*")) == before    # removes nothing
+    _set(case, "probeLocations  ((5 0.04 0));", "probeLocations  ((0.52 0.04 0));")
+    capsys.readouterr()
     assert main(["run", str(case), "--no-progress", "--overwrite"]) == 0
     assert "removed 2 time directories" in capsys.readouterr().out
     assert not (case / "0.004").exists() and not (case / "postProcessing/probes/0.004").exists()
