@@ -73,7 +73,7 @@ def check_inside(points, ps, file: str, key: str, axes=(0, 1)) -> None:
     sensor, and say nothing."""
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     lo, hi = ps.x.min(axis=0), ps.x.max(axis=0)
-    for a, pt in enumerate(pts):
+    for pt in pts:
         if any(pt[k] < lo[ax] or pt[k] > hi[ax] for k, ax in enumerate(axes)):
             shown = " ".join(f"{v:g}" for v in pt)
             box = " ".join(f"{lo[ax]:g}" for ax in axes) + ") to (" + " ".join(f"{hi[ax]:g}" for ax in axes)
