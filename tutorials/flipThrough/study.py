@@ -580,9 +580,17 @@ def wall_array_max(run: Path, t0: float) -> tuple[float, float]:
     return float(la[col, 1]), float(pa[in_window, col].max() / (RHO * G * H_F))
 
 
+def wall_test(run: Path) -> str:
+    """The test a run's free-surface detector applies to wall particles
+    (density: Eq. 9; eq19: ASA's; fluidNeighbours, hysteresis, tangential)."""
+    from sphfoam.config.case import load_case
+
+    return str(load_case(run).free_surface.settings.wallTest)
+
+
 def ensemble_members() -> dict[tuple, list[tuple[int, Path, dict]]]:
     """The finished members of runs_ensemble/ grouped by (method, d0, shelf
-    depth, wall x), in seed order. A group without a seed 0 takes the
+    depth, wall x, wall test), in seed order. A group without a seed 0 takes the
     unperturbed run of ``study.py run`` (runs/<method>_d0<d0>, or a
     runs_wall<x>/ copy kept from an earlier wall) when that run has the group's
     shelf and wall."""
@@ -590,13 +598,15 @@ def ensemble_members() -> dict[tuple, list[tuple[int, Path, dict]]]:
     for (method, d0), runs in completed_members(ENSEMBLE).items():
         for info, run in runs:
             f = flume(run)
-            groups.setdefault((method, d0, f["shelf"], f["wall"]), []).append((info["seed"], run, info))
-    for (method, d0, shelf, wall), members in groups.items():
+            groups.setdefault((method, d0, f["shelf"], f["wall"], wall_test(run)), []).append(
+                (info["seed"], run, info))
+    for (method, d0, shelf, wall, test), members in groups.items():
         if members[0][0] == 0:
             continue
         name = run_dir(method, d0).name          # runs/, or runs_wall<x>/ for a wall moved since
         for base in [RUNS / name] + sorted(HERE.glob(f"runs_wall*/{name}")):
-            if (base / "summary.json").is_file() and (flume(base)["shelf"], flume(base)["wall"]) == (shelf, wall):
+            if (base / "summary.json").is_file() and (flume(base)["shelf"], flume(base)["wall"]) == (shelf, wall) \
+                    and wall_test(base) == test:
                 info = json.loads((base / "summary.json").read_text())
                 if info["rc"] == 0 and not info.get("variant"):
                     members.insert(0, (0, base, info))
@@ -620,8 +630,9 @@ def ensemble_report() -> None:
              "neighbours at the sensor; fully covered: with at least as many as P1 under still water; under water: with the "
              "surface 1 cm before the wall at least a kernel support above the sensor (since 2026-12-14).\n"]
     sections = []
-    for (method, d0, shelf, wall), members in sorted(ensemble_members().items()):
-        sec = [f"## {method}, d0 = {d0:g} m, {100 * shelf:g} cm shelf, wall at {wall:g} m: {len(members)} runs\n",
+    for (method, d0, shelf, wall, test), members in sorted(ensemble_members().items()):
+        sec = [f"## {method}, d0 = {d0:g} m, {100 * shelf:g} cm shelf, wall at {wall:g} m, walls tested by {test}: "
+               f"{len(members)} runs\n",
                "| seed | P1 | P2 | P3 | P4 | wall array: largest p* at y [m] | false zeros P1-P4 | fully covered "
                "| under water | H_F [m] | h_d [m] | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         peaks = []
