@@ -321,6 +321,24 @@ def test_d0_takes_a_dimension_set_as_rho_and_nu_do(copy_case):
     assert load_case(case).setup.d0 == 0.04
 
 
+def test_unit_names_in_dimension_sets_are_checked_as_the_exponents(copy_case):
+    """``[m]``, ``[kg m^-3]`` and ``[m^2/s]`` are OpenFOAM's dimension sets too;
+    a wrong unit is the same error as wrong exponents."""
+    from sphfoam.config.case import load_case
+    from sphfoam.errors import CaseError
+
+    case = copy_case("hydrostatic", {
+        "system/particleDict": [("d0      0.04;", "d0      [m] 0.04;")],
+        "constant/transportProperties": [("[1 -3 0 0 0 0 0]", "[kg m^-3]"), ("[0 2 -1 0 0 0 0]", "[m^2/s]")]})
+    c = load_case(case)
+    assert (c.setup.d0, c.transport.rho, c.transport.nu) == (0.04, 1000, 1e-06)
+    bad = copy_case("hydrostatic", {"constant/transportProperties": [("[0 2 -1 0 0 0 0]", "[m^2 s^-2]")]}, dest="bad")
+    with pytest.raises(CaseError) as e:
+        load_case(bad)
+    assert "constant/transportProperties" in str(e.value) and "'nu'" in str(e.value), str(e.value)
+    assert "dimensions [0 2 -2 0 0 0 0]" in str(e.value), str(e.value)
+
+
 def test_times_after_end_time_are_a_note_from_check_and_run(copy_case, capsys):
     """writeTimes and snapshot times after endTime are valid but do nothing:
     `check` and the run's log say so."""

@@ -1,6 +1,7 @@
 """Tests for the OpenFOAM dictionary parser sphfoam.config.foamdict."""
 
 import pickle
+import re
 
 import pytest
 
@@ -101,6 +102,32 @@ def test_dimensioned_value():
     assert d["rho"][2] == 1000
     assert isinstance(d["dims"], Dimensions)
     assert str(d["dims"]) == "[0 1 0 0 0 0 0]"
+
+
+def test_symbolic_dimension_sets_are_the_exponents_of_their_units():
+    """OpenFOAM's unit names: ``[m^2 s^-1]`` is ``[0 2 -1 0 0 0 0]``; a ``/``
+    divides by the one factor after it."""
+    d = parse_string("nu [m^2 s^-1] 1e-06; rho [kg m^-3] 1000; g [m/s^2] (0 -9.81 0); "
+                     "p [Pa] 1; mu [kg/m/s] 1; f [N] 2; d0 [m] 0.004;")
+    assert d["nu"] == [Dimensions([0, 2, -1, 0, 0, 0, 0]), 1e-06]
+    assert d["rho"][0] == (1, -3, 0, 0, 0, 0, 0)
+    assert d["g"][0] == (0, 1, -2, 0, 0, 0, 0)
+    assert d["p"][0] == d["mu"][0][:1] + (-1, -2, 0, 0, 0, 0)
+    assert d["mu"][0] == (1, -1, -1, 0, 0, 0, 0)
+    assert d["f"][0] == (1, 1, -2, 0, 0, 0, 0)
+    assert d["d0"] == [Dimensions([0, 1, 0, 0, 0, 0, 0]), 0.004]
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("a [mm] 1;", "unknown unit 'mm' in dimension set; known units: kg m s K mol A cd N Pa J W"),
+    ("a [m^1.5] 1;", "'m^1.5' is not a unit product"),
+    ("a [m^] 1;", "'m^' is not a unit product"),
+    ("a [m 2] 1;", "expected a unit in dimension set, got '2'"),
+    ("a [0 m 0 0 0] 1;", "expected a number in dimension set, got 'm'"),
+])
+def test_bad_symbolic_dimension_sets(text, fragment):
+    with pytest.raises(FoamSyntaxError, match=re.escape(fragment)):
+        parse_string(text)
 
 
 def test_lists():

@@ -10,7 +10,8 @@ Supported subset
   ``latestTime``, ``CISPH-HS-ASA``; *not* converted to bool), quoted strings
   (quotes removed, ``\\"`` unescaped), lists ``( ... )`` (nested, may contain
   ``{ ... }`` sub-dictionaries), count-prefixed lists ``3(1 2 3)`` and uniform
-  lists ``3{0}``, and dimension sets ``[0 2 -1 0 0 0 0]`` -> :class:`Dimensions`.
+  lists ``3{0}``, and dimension sets ``[0 2 -1 0 0 0 0]`` or ``[m^2 s^-1]``
+  (``[m^2/s]``; a ``/`` divides by the one factor after it) -> :class:`Dimensions`.
 * Several value tokens before ``;`` (``nu [0 2 -1 0 0 0 0] 1e-06;``) give a
   Python list of those values.
 * Sub-dictionaries ``name { ... }`` (a stray ``;`` after ``}`` is tolerated).
@@ -27,9 +28,10 @@ Supported subset
 
 Not supported (a :class:`FoamSyntaxError` names the directive): ``#includeEtc``,
 ``#includeFunc``, ``#inputMode``, ``#remove``, ``#calc``, ``#codeStream``, code
-blocks ``#{ ... #}`` and any other ``#`` directive. Also unsupported: symbolic
-dimension sets (``[m^2 s^-1]``), macros inside quoted strings, ``$..parent``
-scoping, regex key matching, and environment variables in include paths.
+blocks ``#{ ... #}`` and any other ``#`` directive. Also unsupported: scaled
+units in dimension sets (``[g]``, ``[mm]``, ``[bar]``: only kg m s K mol A cd N
+Pa J W), macros inside quoted strings, ``$..parent`` scoping, regex key
+matching, and environment variables in include paths.
 """
 
 from __future__ import annotations
@@ -71,6 +73,13 @@ _MACRO_RE = re.compile(r"\$(?:\{([^}\s]*)\}|([\w.:\-]*))")
 _DIRECTIVE_RE = re.compile(r"#(?:\{|\}|[A-Za-z_]\w*)?")
 _WORD_STOP = frozenset(' \t\r\n\f\v{};[]"')
 _PUNCT = frozenset("{}()[];")
+# OpenFOAM's order: mass length time temperature moles current luminous intensity
+_UNITS = {"kg": (1, 0, 0, 0, 0, 0, 0), "m": (0, 1, 0, 0, 0, 0, 0), "s": (0, 0, 1, 0, 0, 0, 0),
+          "K": (0, 0, 0, 1, 0, 0, 0), "mol": (0, 0, 0, 0, 1, 0, 0), "A": (0, 0, 0, 0, 0, 1, 0),
+          "cd": (0, 0, 0, 0, 0, 0, 1), "N": (1, 1, -2, 0, 0, 0, 0), "Pa": (1, -1, -2, 0, 0, 0, 0),
+          "J": (1, 2, -2, 0, 0, 0, 0), "W": (1, 2, -3, 0, 0, 0, 0)}
+_UNIT_FACTOR_RE = re.compile(r"(/?)([A-Za-z]+)(?:\^([-+]?\d+))?")
+_UNIT_PRODUCT_RE = re.compile(r"(?:/?[A-Za-z]+(?:\^[-+]?\d+)?)+")
 _UNSUPPORTED_HINT = "is not supported by sphfoam"
 
 
@@ -315,22 +324,45 @@ class _Parser:
                 else:
                     out.append(self.item(scope))
         if kind == "[":
-            dims = []
+            dims, units = [], []
             while True:
                 nxt = self.take()
                 if nxt.kind == "]":
                     break
                 if nxt.kind == "eof":
                     raise self.error("unterminated dimension set: '[' has no matching ']'", tok)
-                if nxt.kind != "num":
-                    raise self.error(f"expected a number in dimension set, got {_describe(nxt)}", nxt)
-                dims.append(nxt.value)
+                if nxt.kind == "num" and not units:
+                    dims.append(nxt.value)
+                elif nxt.kind == "word" and not dims:
+                    units.append(nxt)
+                else:
+                    raise self.error(f"expected {'a unit' if units else 'a number'} in dimension set, got "
+                                     f"{_describe(nxt)} (write the exponents, [0 2 -1 0 0 0 0], or the units, "
+                                     f"[m^2 s^-1])", nxt)
+            if units:
+                return self.symbolic_dimensions(units)
             if len(dims) not in (5, 7):
                 raise self.error(f"a dimension set needs 5 or 7 exponents, got {len(dims)}", tok)
             return Dimensions(dims)
         if kind == "directive":
             raise self.error(f"directive '{tok.text}' {_UNSUPPORTED_HINT} (in a value)", tok)
         raise self.error(f"unexpected {_describe(tok)}", tok)
+
+    def symbolic_dimensions(self, words: list) -> "Dimensions":
+        """``[kg m^-3]``, ``[m^2/s]``: the units' exponents, multiplied out
+        (a ``/`` divides by the one factor after it)."""
+        total = [0] * 7
+        for w in words:
+            if not _UNIT_PRODUCT_RE.fullmatch(w.text):
+                raise self.error(f"'{w.text}' is not a unit product (write kg, m^-3, m^2/s ...)", w)
+            for divide, unit, power in _UNIT_FACTOR_RE.findall(w.text):
+                if unit not in _UNITS:
+                    raise self.error(f"unknown unit '{unit}' in dimension set; known units: "
+                                     f"{' '.join(_UNITS)}", w)
+                n = int(power) if power else 1
+                for k, e in enumerate(_UNITS[unit]):
+                    total[k] += -n * e if divide else n * e
+        return Dimensions(total)
 
     # ---------------------------------------------------------------- directives
     def directive(self, tok: _Tok, raw: _RawDict) -> None:
