@@ -1,7 +1,7 @@
 """Flip-through after Hattori et al. (1994), CISPH-HS at d0 = 5 mm (issue 4).
 
-Slow (12.6 minutes on 2 idle cores with the wall at 1.82 m, eighth session; 16.7 with other runs
-sharing the cores, ninth): ``pytest -m slow``. Targets are the
+Slow (5.4 minutes on 2 cores with the PPE solved by twoLevelBiCGStab, thirteenth session; 12.6
+with pcg on 2 idle cores, eighth session): ``pytest -m slow``. Targets are the
 issue's: the CISPH-HS peak p* = p / (rho g H_F) at P3 within 20 % of the
 experiment's 9.30, the largest wall pressure near the still water level, and no
 false zero pressure at P1-P4 with a higher-order-source method."""
