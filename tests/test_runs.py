@@ -737,7 +737,8 @@ def test_run_makes_openmp_threads_sleep_unless_the_user_chose(copy_case, monkeyp
 @pytest.mark.parametrize("tutorial, edits", [
     ("damBreakHu", {"system/particleDict": [("d0      0.004;", "d0      0.01;")]}),  # twoLevelBiCGStab, ASA
     ("flipThroughCoarse", None),                                      # twoLevelBiCGStab, the paddle
-    ("flipThroughCoarse", {"system/sphSolution": [("solver      twoLevelBiCGStab;", "solver      pcg;")]}),  # pcg
+    ("flipThroughCoarse", {"system/sphSolution": [("solver      twoLevelBiCGStab;", "solver      pcg;"),  # pcg
+                                                  ("coarseReuse 8;", "")]}),
 ])
 def test_results_do_not_depend_on_the_number_of_numba_threads(copy_case, tutorial, edits):
     """``sphfoam run`` takes every usable core by default, which is safe only if
