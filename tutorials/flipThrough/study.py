@@ -289,7 +289,8 @@ def incident_report() -> None:
              "gauges 5-15 cm before the wall; trough: the lowest surface 1 cm before it, below the initial still "
              "water level; level: the mean surface 1-30 cm before the wall over the period before; h_d: the "
              "trough below that level (`results/peaks.md` and `calibration.md` give the trough below the initial "
-             "level as h_d). The paper's wave: H_F 0.069 m, h_d 0.016 m.\n",
+             "level as h_d). The paper's wave: H_F 0.069 m, h_d 0.016 m. The runs with the wall at 1.82 m solved "
+             "the PPE with `twoLevelBiCGStab` (thirteenth session), the others with `pcg`.\n",
              "| run | flume (wall x, shelf, slope, ramp) | d0 [m] | method | wall | t_c [s] | H_F [m] | trough [m] "
              "| level [mm] | h_d [m] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -319,7 +320,10 @@ def calibration_table() -> None:
              "by `study.py calibrate --wall X --shelf H`)\n",
              "p* = p / (rho g H_F) over t* = -1800 ... 2200; false zeros: p = 0 with at least 5 fluid neighbours; "
              "mean level: the mean surface elevation 1-30 cm from the wall over the wave period that ends 0.5 s "
-             "before the impact, against the initial still water level.\n",
+             "before the impact, against the initial still water level. The trials solved the PPE with `pcg`, the "
+             "case's solver until 2026-12-15, except the 5 mm trial with the wall at 1.82 m, run again with "
+             "`twoLevelBiCGStab` in the thirteenth session (its `pcg` run is in runs_calibration_pcg/); their wall "
+             "particles were tested as the case did at the time.\n",
              "| run | wall x [m] | shelf water [m] | slope 1:N | ramp [periods] | density relaxation gamma | method "
              "| d0 [m] | impact t [s] | p* P1 / P2 / P3 / P4 | largest p* on the wall at y [m] | H_F [m] | h_d [m] "
              "| mean level [mm] | false zeros P1-P4 |",
