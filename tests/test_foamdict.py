@@ -108,11 +108,12 @@ def test_symbolic_dimension_sets_are_the_exponents_of_their_units():
     """OpenFOAM's unit names: ``[m^2 s^-1]`` is ``[0 2 -1 0 0 0 0]``; a ``/``
     divides by the one factor after it."""
     d = parse_string("nu [m^2 s^-1] 1e-06; rho [kg m^-3] 1000; g [m/s^2] (0 -9.81 0); "
-                     "p [Pa] 1; mu [kg/m/s] 1; f [N] 2; d0 [m] 0.004;")
+                     "p [Pa] 1; mu [kg/m/s] 1; f [N] 2; d0 [m] 0.004; rate [1/s] 2;")
     assert d["nu"] == [Dimensions([0, 2, -1, 0, 0, 0, 0]), 1e-06]
     assert d["rho"][0] == (1, -3, 0, 0, 0, 0, 0)
     assert d["g"][0] == (0, 1, -2, 0, 0, 0, 0)
-    assert d["p"][0] == d["mu"][0][:1] + (-1, -2, 0, 0, 0, 0)
+    assert d["p"][0] == (1, -1, -2, 0, 0, 0, 0)
+    assert d["rate"][0] == (0, 0, -1, 0, 0, 0, 0)
     assert d["mu"][0] == (1, -1, -1, 0, 0, 0, 0)
     assert d["f"][0] == (1, 1, -2, 0, 0, 0, 0)
     assert d["d0"] == [Dimensions([0, 1, 0, 0, 0, 0, 0]), 0.004]
@@ -122,6 +123,7 @@ def test_symbolic_dimension_sets_are_the_exponents_of_their_units():
     ("a [mm] 1;", "unknown unit 'mm' in dimension set; known units: kg m s K mol A cd N Pa J W"),
     ("a [m^1.5] 1;", "'m^1.5' is not a unit product"),
     ("a [m^] 1;", "'m^' is not a unit product"),
+    ("a [2/s] 1;", "'2/s' is not a unit product"),
     ("a [m 2] 1;", "expected a unit in dimension set, got '2'"),
     ("a [0 m 0 0 0] 1;", "expected a number in dimension set, got 'm'"),
 ])

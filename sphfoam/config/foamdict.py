@@ -79,7 +79,7 @@ _UNITS = {"kg": (1, 0, 0, 0, 0, 0, 0), "m": (0, 1, 0, 0, 0, 0, 0), "s": (0, 0, 1
           "cd": (0, 0, 0, 0, 0, 0, 1), "N": (1, 1, -2, 0, 0, 0, 0), "Pa": (1, -1, -2, 0, 0, 0, 0),
           "J": (1, 2, -2, 0, 0, 0, 0), "W": (1, 2, -3, 0, 0, 0, 0)}
 _UNIT_FACTOR_RE = re.compile(r"(/?)([A-Za-z]+)(?:\^([-+]?\d+))?")
-_UNIT_PRODUCT_RE = re.compile(r"(?:/?[A-Za-z]+(?:\^[-+]?\d+)?)+")
+_UNIT_PRODUCT_RE = re.compile(r"(?:1(?=/))?(?:/?[A-Za-z]+(?:\^[-+]?\d+)?)+")   # kg/m^3, 1/s
 _UNSUPPORTED_HINT = "is not supported by sphfoam"
 
 
@@ -349,8 +349,8 @@ class _Parser:
         raise self.error(f"unexpected {_describe(tok)}", tok)
 
     def symbolic_dimensions(self, words: list) -> "Dimensions":
-        """``[kg m^-3]``, ``[m^2/s]``: the units' exponents, multiplied out
-        (a ``/`` divides by the one factor after it)."""
+        """``[kg m^-3]``, ``[m^2/s]``, ``[1/s]``: the units' exponents,
+        multiplied out (a ``/`` divides by the one factor after it)."""
         total = [0] * 7
         for w in words:
             if not _UNIT_PRODUCT_RE.fullmatch(w.text):

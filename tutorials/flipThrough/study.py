@@ -631,11 +631,11 @@ def wall_test(run: Path) -> str:
 
 
 def ppe_solver(run: Path) -> str:
-    """The PPE solver a run's ``system/sphSolution`` names (the flume's: pcg
-    until 2026-12-15, twoLevelBiCGStab since)."""
-    from sphfoam.config.foamdict import parse_file
+    """The PPE solver of a run's case (the flume's: pcg until 2026-12-15,
+    twoLevelBiCGStab since)."""
+    from sphfoam.config.case import load_case
 
-    return str(parse_file(run / "system/sphSolution")["PPE"]["solver"])
+    return load_case(run).solver.type_name
 
 
 def ensemble_members() -> dict[tuple, list[tuple[int, Path, dict]]]:
