@@ -23,6 +23,7 @@ for each run.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import re
 import shutil
@@ -607,11 +608,18 @@ def surface_at_wall(run: Path, t: np.ndarray) -> np.ndarray:
     return np.interp(t, tg, locs[k, 1] + eta[:, k])
 
 
-def kernel_support(run: Path) -> float:
-    """The kernel's support of a run [m] (2h for the cubic spline), from its case."""
+@functools.lru_cache(maxsize=None)
+def loaded_case(run: Path):
+    """A run's case, loaded once per report (its dictionaries do not change
+    while a report reads them)."""
     from sphfoam.config.case import load_case
 
-    return float(load_case(run).kernel.support)
+    return load_case(run)
+
+
+def kernel_support(run: Path) -> float:
+    """The kernel's support of a run [m] (2h for the cubic spline), from its case."""
+    return float(loaded_case(run).kernel.support)
 
 
 def wall_array_max(run: Path, t0: float) -> tuple[float, float]:
@@ -625,17 +633,13 @@ def wall_array_max(run: Path, t0: float) -> tuple[float, float]:
 def wall_test(run: Path) -> str:
     """The test a run's free-surface detector applies to wall particles
     (density: Eq. 9; eq19: ASA's; fluidNeighbours, hysteresis, tangential)."""
-    from sphfoam.config.case import load_case
-
-    return str(load_case(run).free_surface.settings.wallTest)
+    return str(loaded_case(run).free_surface.settings.wallTest)
 
 
 def ppe_solver(run: Path) -> str:
     """The PPE solver of a run's case (the flume's: pcg until 2026-12-15,
     twoLevelBiCGStab since)."""
-    from sphfoam.config.case import load_case
-
-    return load_case(run).solver.type_name
+    return loaded_case(run).solver.type_name
 
 
 def ensemble_members() -> dict[tuple, list[tuple[int, Path, dict]]]:
