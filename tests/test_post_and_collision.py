@@ -295,3 +295,35 @@ def test_study_variants_see_a_method_from_the_cases_libs(copy_case):
     assert label == "wallTest tangential" and "type asa; wallTest tangential;" in append["system/sphSchemes"]
     with pytest.raises(UnknownTypeError, match="CISPH-HS-wideASA"):
         scheme_variant("CISPH-HS-wideASA", {"wallTest": "tangential"})
+
+
+def test_flume_ensembles_are_grouped_by_their_ppe_solver(tmp_path, monkeypatch):
+    """The flume's PPE solver changed (pcg until 2026-12-15): members solved
+    by another solver are another group, and a group without its seed 0 takes
+    the unperturbed run only when that run used the group's solver."""
+    import importlib.util
+    import json
+
+    from conftest import TUTORIALS, copy_tutorial
+
+    spec = importlib.util.spec_from_file_location("flip_study", TUTORIALS / "flipThrough/study.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    monkeypatch.setattr(study, "ENSEMBLE", tmp_path / "runs_ensemble")
+    monkeypatch.setattr(study, "RUNS", tmp_path / "runs")
+
+    def fake_run(dst, seed, pcg=False):
+        copy_tutorial("flipThroughCoarse", dst)
+        if pcg:
+            f = dst / "system/sphSolution"
+            f.write_text(f.read_text().replace("solver      twoLevelBiCGStab;", "solver      pcg;")
+                         .replace("coarseReuse 8;", ""))
+        (dst / "summary.json").write_text(json.dumps({"rc": 0, "method": "CISPH-HS", "d0": 0.01, "seed": seed}))
+
+    fake_run(tmp_path / "runs/CISPH-HS_d00.01", 0)                       # the unperturbed run: twoLevelBiCGStab
+    fake_run(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed1", 1)
+    fake_run(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed2", 2, pcg=True)
+    groups = study.ensemble_members()
+    by_solver = {key[-1]: [seed for seed, _, _ in members] for key, members in groups.items()}
+    assert by_solver == {"twoLevelBiCGStab": [0, 1], "pcg": [2]}
+    assert study.ppe_solver(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed2") == "pcg"
