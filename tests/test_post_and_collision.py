@@ -297,33 +297,85 @@ def test_study_variants_see_a_method_from_the_cases_libs(copy_case):
         scheme_variant("CISPH-HS-wideASA", {"wallTest": "tangential"})
 
 
-def test_flume_ensembles_are_grouped_by_their_ppe_solver(tmp_path, monkeypatch):
-    """The flume's PPE solver changed (pcg until 2026-12-15): members solved
-    by another solver are another group, and a group without its seed 0 takes
-    the unperturbed run only when that run used the group's solver."""
-    import importlib.util
+def test_flume_ensembles_are_grouped_by_their_ppe_solver_and_time_step(tmp_path, monkeypatch):
+    """The flume's PPE solver changed (pcg until 2026-12-15), then its maxCo
+    (0.2 until the fourteenth session): members run with other numerics are
+    another group, and a group without its seed 0 takes the unperturbed run
+    (runs/, or the copy kept in runs_maxCo0.2/) only when that run used the
+    group's numerics."""
     import json
 
-    from conftest import TUTORIALS, copy_tutorial
+    from conftest import copy_tutorial
 
-    spec = importlib.util.spec_from_file_location("flip_study", TUTORIALS / "flipThrough/study.py")
-    study = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(study)
+    study = _flip_study()
+    monkeypatch.setattr(study, "HERE", tmp_path)
     monkeypatch.setattr(study, "ENSEMBLE", tmp_path / "runs_ensemble")
     monkeypatch.setattr(study, "RUNS", tmp_path / "runs")
 
-    def fake_run(dst, seed, pcg=False):
+    def fake_run(dst, seed, pcg=False, max_co=None):
         copy_tutorial("flipThroughCoarse", dst)
         if pcg:
             f = dst / "system/sphSolution"
             f.write_text(f.read_text().replace("solver      twoLevelBiCGStab;", "solver      pcg;")
                          .replace("coarseReuse 8;", ""))
+        if max_co is not None:
+            f = dst / "system/controlDict"
+            text = f.read_text()
+            assert "maxCo           0.1;" in text
+            f.write_text(text.replace("maxCo           0.1;", f"maxCo           {max_co};"))
         (dst / "summary.json").write_text(json.dumps({"rc": 0, "method": "CISPH-HS", "d0": 0.01, "seed": seed}))
 
-    fake_run(tmp_path / "runs/CISPH-HS_d00.01", 0)                       # the unperturbed run: twoLevelBiCGStab
-    fake_run(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed1", 1)
-    fake_run(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed2", 2, pcg=True)
+    fake_run(tmp_path / "runs/CISPH-HS_d00.01", 0)                       # the unperturbed run: the shipped numerics
+    fake_run(tmp_path / "runs_maxCo0.2/CISPH-HS_d00.01", 0, max_co=0.2)  # its copy with the earlier time step
+    fake_run(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed1", 1, pcg=True)
+    fake_run(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed2", 2, max_co=0.2)
+    fake_run(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed3", 3)
     groups = study.ensemble_members()
-    by_solver = {key[-1]: [seed for seed, _, _ in members] for key, members in groups.items()}
-    assert by_solver == {"twoLevelBiCGStab": [0, 1], "pcg": [2]}
-    assert study.ppe_solver(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed2") == "pcg"
+    by_numerics = {key[-1]: [(seed, run.parent.name) for seed, run, _ in members] for key, members in groups.items()}
+    assert by_numerics == {("twoLevelBiCGStab", 0.1): [(0, "runs"), (3, "runs_ensemble")],
+                           ("pcg", 0.1): [(1, "runs_ensemble")],
+                           ("twoLevelBiCGStab", 0.2): [(0, "runs_maxCo0.2"), (2, "runs_ensemble")]}
+    assert study.ppe_solver(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed1") == "pcg"
+    assert study.numerics_label(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed2") == ", maxCo 0.2"
+    assert study.numerics_label(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed1") == ", PPE pcg"
+    assert study.numerics_label(tmp_path / "runs_ensemble/CISPH-HS_d00.01_seed3") == ""
+    # a run that stopped before its impact is stood in for by the first copy with its numerics (seed 3)
+    monkeypatch.setattr(study, "reached_impact", lambda run: True)
+    assert study.stand_in(tmp_path / "runs/CISPH-HS_d00.01", "CISPH-HS", 0.01).name == "CISPH-HS_d00.01_seed3"
+    assert study.stand_in(tmp_path / "runs_maxCo0.2/CISPH-HS_d00.01", "CISPH-HS", 0.01).name == "CISPH-HS_d00.01_seed2"
+
+
+def _flip_study():
+    import importlib.util
+
+    from conftest import TUTORIALS
+
+    spec = importlib.util.spec_from_file_location("flip_study", TUTORIALS / "flipThrough/study.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    return study
+
+
+def test_peak_measures_of_a_triangular_pulse():
+    """A triangle of height 8 and half-width 0.5 ms on p = 1, sampled every
+    0.25 ms: its impulse over +-10 ms is 8 * 0.5e-3 + 1 * 20e-3, its largest
+    1 ms mean 8 / 2 + 1 (the window holding the whole triangle), its step 0.25 ms."""
+    study = _flip_study()
+    t = np.arange(0.0, 0.04 + 1e-12, 2.5e-4)
+    p = 1.0 + np.clip(8.0 * (1.0 - np.abs(t - 0.02) / 5e-4), 0.0, None)
+    m = study.peak_measures(t, p, 0.02)
+    assert m["impulse"] == pytest.approx(8 * 0.5e-3 + 20e-3, rel=1e-9)
+    assert m["average"] == pytest.approx(5.0, rel=1e-6)
+    assert m["dt"] == pytest.approx(2.5e-4, rel=1e-9)
+    # a pulse twice as high and half as wide has the same impulse and a 1 ms mean of 16 / 4 + 1
+    p2 = 1.0 + np.clip(16.0 * (1.0 - np.abs(t - 0.02) / 2.5e-4), 0.0, None)
+    m2 = study.peak_measures(t, p2, 0.02)
+    assert m2["impulse"] == pytest.approx(m["impulse"], rel=1e-9) and m2["average"] == pytest.approx(5.0, rel=1e-6)
+
+
+def test_another_max_co_is_for_ensemble_members_only():
+    study = _flip_study()
+    with pytest.raises(ValueError, match="ensemble members"):
+        study.run_one("CISPH-HS", 0.01, None, max_co=0.05)
+    with pytest.raises(ValueError, match="0 < maxCo <= 0.5"):
+        study.run_one("CISPH-HS", 0.01, None, seed=1, max_co=0.8)

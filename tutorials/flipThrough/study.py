@@ -9,9 +9,11 @@ snapshots at t* = -800, 0, 200, 500 and report p* at P1-P4 against the paper.
     python tutorials/flipThrough/study.py ensemble --members 1 --first-seed 0 --jitter 0   # and the unperturbed one
     python tutorials/flipThrough/study.py incident --d0 0.01      # the wall moved to x = 3.5 m: the wave at its place
     python tutorials/flipThrough/study.py incidentReport          # results/incident.md, with and without the wall
+    python tutorials/flipThrough/study.py timeStep RUN...         # results/time_step.md: P3's impact against maxCo
     python tutorials/flipThrough/study.py ensemble --method CISPH-HS-ASA --apply-to walls   # an ASA option
     python tutorials/flipThrough/study.py ensemble --wall-test fluidNeighbours   # wall particles by fluid neighbours
     python tutorials/flipThrough/study.py ensemble --shifting fickian [--clip-negative no]   # shifting, clipping
+    python tutorials/flipThrough/study.py ensemble --max-co 0.05  # another time step (members only)
     python tutorials/flipThrough/study.py ensembleReport          # results/ensemble.md
 
 Each run is a copy of this case in runs/<method>_d0<d0>/ (method and d0 edited).
@@ -62,22 +64,30 @@ ENSEMBLE = HERE / "runs_ensemble"
 
 
 def run_one(method: str, d0: float, end_time: float | None, seed: int | None = None, jitter: float = 0.0,
-            options: dict | None = None) -> Path:
+            options: dict | None = None, max_co: float | None = None) -> Path:
     """One run of ``method`` at ``d0`` in runs/; with a ``seed``, an ensemble
     member in runs_ensemble/ (fluid particles offset at random by at most
     ``jitter`` d0; seed 0 with jitter 0 is the unperturbed run), optionally with
-    scheme options other than the shipped case's (``scheme_variant``; members only)."""
+    scheme options other than the shipped case's (``scheme_variant``) or
+    another ``maxCo`` (members only; their own group in ``ensembleReport``)."""
     variant, tag, append = scheme_variant(method, options, shipped_options(HERE), case_registry(HERE))
-    if variant and seed is None:
-        raise ValueError("scheme options other than the shipped case's are for ensemble members (runs_ensemble/)")
+    if (variant or max_co is not None) and seed is None:
+        raise ValueError("scheme options or a maxCo other than the shipped case's are for ensemble members "
+                         "(runs_ensemble/)")
+    if max_co is not None and not 0 < max_co <= 0.5:
+        raise ValueError(f"maxCo {max_co:g}: valid values are 0 < maxCo <= 0.5 (system/controlDict)")
+    tag += f"_maxCo{max_co:g}" if max_co is not None else ""
     dst = run_dir(method, d0) if seed is None else ENSEMBLE / f"{method}_d0{d0:g}{tag}_seed{seed}"
     seed = 0 if seed is None else seed
     control = {"maxDeltaT": f"{MAX_DT.get(d0, 3.5e-4 * (d0 / 0.005) ** 0.5):g}"}
+    if max_co is not None:
+        control["maxCo"] = f"{max_co:g}"
     if end_time:
         control["endTime"] = f"{end_time:g}"
     geometry = {"d0": f"{d0:g}", "paddleFoot": f"{d0 / 2:g}", "jitterByD0": f"{jitter:g}", "seed": str(seed)}
     label = {"method": method, "d0": d0} | ({"seed": seed, "jitterByD0": jitter, "variant": variant}
-                                            if dst.parent == ENSEMBLE else {})
+                                            if dst.parent == ENSEMBLE else {}) \
+        | ({"maxCo": max_co} if max_co is not None else {})
     run_variant(HERE, dst, {"system/sphSchemes": {"method": method}, "system/particleDict": geometry,
                             "system/controlDict": control}, label=label, append=append)
     return dst
@@ -291,7 +301,9 @@ def incident_report() -> None:
              "water level; level: the mean surface 1-30 cm before the wall over the period before; h_d: the "
              "trough below that level (`results/peaks.md` and `calibration.md` give the trough below the initial "
              "level as h_d). The paper's wave: H_F 0.069 m, h_d 0.016 m. The runs with the wall at 1.82 m solved "
-             "the PPE with `twoLevelBiCGStab` (thirteenth session), the others with `pcg`.\n",
+             "the PPE with `twoLevelBiCGStab` and had maxCo 0.1 (fourteenth session; their `maxCo 0.2` runs of the "
+             "thirteenth session are in runs_incident_maxCo0.2/ and runs_calibration_maxCo0.2/), the others solved it "
+             "with `pcg` and had maxCo 0.2.\n",
              "| run | flume (wall x, shelf, slope, ramp) | d0 [m] | method | wall | t_c [s] | H_F [m] | trough [m] "
              "| level [mm] | h_d [m] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -323,8 +335,9 @@ def calibration_table() -> None:
              "mean level: the mean surface elevation 1-30 cm from the wall over the wave period that ends 0.5 s "
              "before the impact, against the initial still water level. The trials solved the PPE with `pcg`, the "
              "case's solver until 2026-12-15, except the 5 mm trial with the wall at 1.82 m, run again with "
-             "`twoLevelBiCGStab` in the thirteenth session (its `pcg` run is in runs_calibration_pcg/); their wall "
-             "particles were tested as the case did at the time.\n",
+             "`twoLevelBiCGStab` in the thirteenth session and with maxCo 0.1 in the fourteenth (its `pcg` run is in "
+             "runs_calibration_pcg/, its `maxCo 0.2` run in runs_calibration_maxCo0.2/); every other trial had "
+             "maxCo 0.2. Their wall particles were tested as the case did at the time.\n",
              "| run | wall x [m] | shelf water [m] | slope 1:N | ramp [periods] | density relaxation gamma | method "
              "| d0 [m] | impact t [s] | p* P1 / P2 / P3 / P4 | largest p* on the wall at y [m] | H_F [m] | h_d [m] "
              "| mean level [mm] | false zeros P1-P4 |",
@@ -407,10 +420,11 @@ def impacting_crest_start(run: Path) -> float:
 
 def stand_in(run: Path, method: str, d0: float) -> Path | None:
     """For a run that stopped before its impact: the first ensemble copy (lowest
-    seed) of the same method, d0, flume and wall test that reached it, or None."""
-    f, test = flume(run), wall_test(run)
+    seed) of the same method, d0, flume, wall test and numerics that reached
+    it, or None."""
+    f, test, num = flume(run), wall_test(run), numerics(run)
     for info, copy in sorted(completed_members(ENSEMBLE).get((method, d0), []), key=lambda ir: ir[0]["seed"]):
-        if flume(copy) == f and wall_test(copy) == test and reached_impact(copy):
+        if flume(copy) == f and wall_test(copy) == test and numerics(copy) == num and reached_impact(copy):
             return copy
     return None
 
@@ -450,6 +464,61 @@ def impact_time(run: Path, after: float = 0.0) -> float:
     return float(t[near[np.argmax(p[near, 2])]])
 
 
+def peak_measures(t: np.ndarray, p: np.ndarray, t_peak: float, half: float = 0.01, avg: float = 1e-3,
+                  res: float = 1e-5) -> dict[str, float]:
+    """Around a pressure peak at ``t_peak``: the impulse (the integral of p over
+    t_peak +- ``half``, trapezoidal over the samples), the largest mean of p
+    over any ``avg`` seconds in that span (p linear between samples, evaluated
+    every ``res`` s) and the median step within 1 ms of the peak."""
+    w = np.abs(t - t_peak) <= half
+    tt = np.arange(t_peak - half, t_peak + half + res / 2, res)
+    pp = np.interp(tt, t, p)
+    area = np.concatenate([[0.0], np.cumsum(0.5 * (pp[1:] + pp[:-1]) * res)])
+    k = int(round(avg / res))
+    near = t[np.abs(t - t_peak) <= 1e-3]
+    return {"impulse": float(np.trapezoid(p[w], t[w])), "average": float(np.max(area[k:] - area[:-k]) / avg),
+            "dt": float(np.median(np.diff(near))) if len(near) > 1 else float("nan")}
+
+
+def time_step_table(runs: list[Path]) -> None:
+    """results/time_step.md: P3's impact in the given runs grouped by their
+    maxCo: the raw peak p* (as in peaks.md), its largest 1 ms mean and its
+    impulse over the peak +- 10 ms (``peak_measures``), and the step there."""
+    groups: dict[float, list] = {}
+    for run in runs:
+        if not reached_impact(run):
+            print(f"{run.name}: no impacting crest in its record (stopped early, or too short): left out")
+            continue
+        imp = impact(run)
+        _, t, p, _ = pressures(run)
+        m = peak_measures(t, p[:, 2] / (RHO * G * H_F), imp["t0"] + 200 * T_UNIT)
+        groups.setdefault(max_courant(run), []).append((run, imp["peaks"][2], m))
+    lines = ["# P3's impact against the time step (generated by `python tutorials/flipThrough/study.py timeStep "
+             "RUN...`)\n",
+             "p* = p / (rho g H_F) at P3; t* = 200 is the P3 peak (README). Raw peak: the largest every-step sample "
+             "in t* = -1800 ... 2200, as in peaks.md; 1 ms mean: the largest mean of p* over any 1 ms within 10 ms "
+             "of t* = 200; impulse: the integral of p* over t* = 200 +- 10 ms [p* ms]; dt: the median step within "
+             "1 ms of t* = 200.\n",
+             "| maxCo | runs | dt [ms] | raw P3 peak, mean (sd) | 1 ms mean, mean (sd) | impulse [p* ms], mean (sd) |",
+             "|---|---|---|---|---|---|"]
+    rows = ["\n| run | maxCo | dt [ms] | raw P3 peak | 1 ms mean | impulse [p* ms] |", "|---|---|---|---|---|---|"]
+
+    def stat(v):
+        v = np.asarray(v)
+        return f"{v.mean():.2f} ({v.std(ddof=1):.2f})" if len(v) > 1 else f"{v.mean():.2f} (-)"
+
+    for co in sorted(groups, reverse=True):
+        g = groups[co]
+        dts = [1e3 * m["dt"] for _, _, m in g]
+        lines.append(f"| {co:g} | {len(g)} | {min(dts):.2f}-{max(dts):.2f} | {stat([r for _, r, _ in g])} | "
+                     f"{stat([m['average'] for _, _, m in g])} | {stat([1e3 * m['impulse'] for _, _, m in g])} |")
+        rows += [f"| `{run.parent.name}/{run.name}` | {co:g} | {1e3 * m['dt']:.3f} | {r:.2f} | {m['average']:.2f} | "
+                 f"{1e3 * m['impulse']:.1f} |" for run, r, m in g]
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "time_step.md").write_text("\n".join(lines + rows) + "\n")
+    print("\n".join(lines + rows))
+
+
 def restart_with_snapshots(run: Path, dst: Path, times: list[float], label: dict, tail: float = 2e-4) -> Path:
     """Restart ``run`` in ``dst`` from its last time directory before ``times[0]``
     with a ``snapshots`` function object at ``times``, to ``tail`` s after the
@@ -472,7 +541,9 @@ def restart_with_snapshots(run: Path, dst: Path, times: list[float], label: dict
 
 
 def snapshots(d0: float, methods) -> None:
-    """Each run restarted around its impact with snapshots at t* = -800, 0, 200, 500."""
+    """Each run restarted around its impact with snapshots at t* = -800, 0, 200,
+    500; a run that stopped before its impact is replaced by its ``stand_in``
+    copy, as in ``report``."""
     done = 0
     for m in methods:
         run = run_dir(m, d0)
@@ -480,13 +551,18 @@ def snapshots(d0: float, methods) -> None:
             print(f"{m}, d0 = {d0:g} m: no run in {run} (python tutorials/flipThrough/study.py run --methods {m} "
                   f"--d0 {d0:g}): no snapshots")
             continue
+        label = {"method": m, "d0": d0}
         if not reached_impact(run):
-            print(f"{m}, d0 = {d0:g} m: {run.name} stopped before its impact: no snapshots")
-            continue
+            copy = stand_in(run, m, d0)
+            if copy is None:
+                print(f"{m}, d0 = {d0:g} m: {run.name} stopped before its impact, and no copy reached it: no snapshots")
+                continue
+            print(f"{m}, d0 = {d0:g} m: {run.name} stopped before its impact: snapshots of its copy {copy.name}")
+            run, label = copy, label | {"seed": json.loads((copy / "summary.json").read_text())["seed"]}
         done += 1
         t0 = impact_time(run, impacting_crest_start(run)) - 200 * T_UNIT
         times = [t0 + ts * T_UNIT for ts in SNAP_TSTAR]
-        restart_with_snapshots(run, RUNS / f"{run.name}_snap", times, {"method": m, "d0": d0, "snapshot_times": times})
+        restart_with_snapshots(run, RUNS / f"{run.name}_snap", times, label | {"snapshot_times": times})
     if not done:
         raise SystemExit(f"no run at d0 = {d0:g} m reached its impact: nothing to restart for snapshots")
 
@@ -642,25 +718,46 @@ def ppe_solver(run: Path) -> str:
     return loaded_case(run).solver.type_name
 
 
+def max_courant(run: Path) -> float:
+    """The largest displacement per step in d0 (``maxCo``) of a run's case (the
+    flume's: 0.2 until 2026-12-15's fourteenth session, the paper's 0.1 since)."""
+    return float(loaded_case(run).control.maxCo)
+
+
+def numerics(run: Path) -> tuple[str, float]:
+    """(PPE solver, maxCo) of a run: what an ensemble's runs must share besides
+    the flume and the wall test."""
+    return ppe_solver(run), max_courant(run)
+
+
+def numerics_label(run: Path, shipped: Path = HERE) -> str:
+    """', PPE pcg', ', maxCo 0.2' or both where a run's numerics differ from
+    the shipped case's; '' where they are the same."""
+    (solver, co), (solver0, co0) = numerics(run), numerics(shipped)
+    return (f", PPE {solver}" if solver != solver0 else "") + (f", maxCo {co:g}" if co != co0 else "")
+
+
 def ensemble_members() -> dict[tuple, list[tuple[int, Path, dict]]]:
     """The finished members of runs_ensemble/ grouped by (method, d0, shelf
-    depth, wall x, wall test, PPE solver), in seed order. A group without a
-    seed 0 takes the unperturbed run of ``study.py run`` (runs/<method>_d0<d0>,
-    or a runs_wall<x>/ copy kept from an earlier wall) when that run has the
-    group's shelf, wall, wall test and solver."""
+    depth, wall x, wall test, (PPE solver, maxCo)), in seed order. A group
+    without a seed 0 takes the unperturbed run of ``study.py run``
+    (runs/<method>_d0<d0>, or a copy kept in runs_wall<x>/ from an earlier wall
+    or in runs_maxCo<c>/ from an earlier time step) when that run has the
+    group's shelf, wall, wall test and numerics."""
     groups: dict[tuple, list] = {}
     for (method, d0), runs in completed_members(ENSEMBLE).items():
         for info, run in runs:
             f = flume(run)
-            groups.setdefault((method, d0, f["shelf"], f["wall"], wall_test(run), ppe_solver(run)), []).append(
+            groups.setdefault((method, d0, f["shelf"], f["wall"], wall_test(run), numerics(run)), []).append(
                 (info["seed"], run, info))
-    for (method, d0, shelf, wall, test, solver), members in groups.items():
+    for (method, d0, shelf, wall, test, num), members in groups.items():
         if members[0][0] == 0:
             continue
-        name = run_dir(method, d0).name          # runs/, or runs_wall<x>/ for a wall moved since
-        for base in [RUNS / name] + sorted(HERE.glob(f"runs_wall*/{name}")):
+        name = run_dir(method, d0).name
+        kept = sorted(HERE.glob(f"runs_wall*/{name}")) + sorted(HERE.glob(f"runs_maxCo*/{name}"))
+        for base in [RUNS / name] + kept:
             if (base / "summary.json").is_file() and (flume(base)["shelf"], flume(base)["wall"]) == (shelf, wall) \
-                    and wall_test(base) == test and ppe_solver(base) == solver:
+                    and wall_test(base) == test and numerics(base) == num:
                 info = json.loads((base / "summary.json").read_text())
                 if info["rc"] == 0 and not info.get("variant"):
                     members.insert(0, (0, base, info))
@@ -678,7 +775,9 @@ def ensemble_report() -> None:
              "`study.py ensemble`. Each member is the flume of its section's shelf and wall (the shipped case has "
              "the 9 cm shelf since 2026-12-14, and its wall at 1.82 m since the eighth session; the 7 cm "
              "shelf's sections, whose wall stood at 1.85 m, are the earlier sessions' runs, kept as a record; so are the "
-             "sections marked PPE pcg, the case's solver until 2026-12-15, whose runs are now in runs_ensemble_pcg/) "
+             "sections marked PPE pcg, the case's solver until 2026-12-15, whose runs are now in runs_ensemble_pcg/, "
+             "and those marked maxCo 0.2, the case's time-step bound until 2026-12-15's fourteenth session (every run "
+             "before it had maxCo 0.2, the pcg runs too), whose runs are now in runs_ensemble_maxCo0.2/) "
              "with its fluid particles offset at random by at most `jitterByD0` d0 in x "
              "and y (`seed`); seed 0 is the unperturbed case (`--jitter 0`, or the run of `study.py run`). "
              f"Experiment: P1 {EXP['P1']}, P3 {EXP['P3']}; target: CISPH-HS P3 within 20 % of 9.30 "
@@ -686,9 +785,8 @@ def ensemble_report() -> None:
              "neighbours at the sensor; fully covered: with at least as many as P1 under still water; under water: with the "
              "surface 1 cm before the wall at least a kernel support above the sensor (since 2026-12-14).\n"]
     sections = []
-    shipped_solver = ppe_solver(HERE)
-    for (method, d0, shelf, wall, test, solver), members in sorted(ensemble_members().items()):
-        by = "" if solver == shipped_solver else f", PPE {solver}"
+    for (method, d0, shelf, wall, test, _), members in sorted(ensemble_members().items()):
+        by = numerics_label(members[0][1])
         sec = [f"## {method}, d0 = {d0:g} m, {100 * shelf:g} cm shelf, wall at {wall:g} m, walls tested by {test}{by}: "
                f"{len(members)} runs\n",
                "| seed | P1 | P2 | P3 | P4 | wall array: largest p* at y [m] | false zeros P1-P4 | fully covered "
@@ -851,6 +949,8 @@ def main() -> None:
                     help="rewrite the results from the runs on disk even where peaks.md lists others")
     add_ensemble_commands(sub, METHODS, "CISPH-HS", 0.005, members=4)
     add_variant_options(sub.choices["ensemble"], shipped_options(HERE), case_registry(HERE))
+    sub.choices["ensemble"].add_argument("--max-co", type=float, default=None,
+                                         help="maxCo of the members (default: the case's, 0.1)")
     c = sub.add_parser("calibrate", help="a calibration trial with another wall position and shelf depth")
     c.add_argument("--wall", type=float, nargs="+", required=True, help="x of the wall [m]")
     c.add_argument("--shelf", type=float, default=0.07, help="water depth on the shelf [m]")
@@ -873,6 +973,8 @@ def main() -> None:
     i.add_argument("--ramp", type=float, default=2, help="paddle ramp in periods (the case: 2)")
     i.add_argument("--end", type=float, default=None, help="end time [s] (default: (ramp + 1) periods)")
     sub.add_parser("incidentReport", help="results/incident.md: the wave at the wall with and without it")
+    ts = sub.add_parser("timeStep", help="results/time_step.md: P3's impact in the given runs, grouped by maxCo")
+    ts.add_argument("runs", type=Path, nargs="+", help="run folders (runs/..., runs_ensemble/..., runs_maxCo0.2/...)")
     a = ap.parse_args()
     if a.cmd == "run":
         exit_if_failed([run_one(m, d0, a.end) for d0 in a.d0 for m in a.methods])
@@ -885,13 +987,16 @@ def main() -> None:
         run_incident(a.wall, a.shelf, a.method, a.d0, a.ramp, a.end, a.slope, a.far_wall)
     elif a.cmd == "incidentReport":
         incident_report()
+    elif a.cmd == "timeStep":
+        time_step_table([r.resolve() for r in a.runs])
     elif a.cmd == "pocket":
         pocket(a.run.resolve())
     elif a.cmd == "snapshots":
         snapshots(a.d0, a.methods)
     elif a.cmd == "ensemble":
         check_variant_options(ap, a, shipped_options(HERE), case_registry(HERE))
-        run_members(lambda k: run_one(a.method, a.d0, None, seed=k, jitter=a.jitter, options=variant_options(a)),
+        run_members(lambda k: run_one(a.method, a.d0, None, seed=k, jitter=a.jitter, options=variant_options(a),
+                                      max_co=a.max_co),
                     range(a.first_seed, a.first_seed + a.members), a.jobs)
     elif a.cmd == "ensembleReport":
         ensemble_report()
