@@ -379,3 +379,17 @@ def test_another_max_co_is_for_ensemble_members_only():
         study.run_one("CISPH-HS", 0.01, None, max_co=0.05)
     with pytest.raises(ValueError, match="0 < maxCo <= 0.5"):
         study.run_one("CISPH-HS", 0.01, None, seed=1, max_co=0.8)
+
+
+def test_set_entry_replaces_a_value_and_the_comment_that_described_it(tmp_path):
+    from sphfoam.post.variants import set_entry
+
+    f = tmp_path / "controlDict"
+    f.write_text("endTime 5.1;\nmaxCo           0.1;        // particles move at most 0.1 d0 per step\n"
+                 "maxDeltaT 3.5e-4;   // keep\n")
+    set_entry(f, "maxCo", "0.05")
+    set_entry(f, "maxDeltaT", "3.5e-4")          # the same value: its comment stays
+    set_entry(f, "endTime", "0.5")
+    assert f.read_text() == ("endTime 0.5;\nmaxCo 0.05;        // was 0.1\nmaxDeltaT 3.5e-4;   // keep\n")
+    with pytest.raises(KeyError, match="deltaT"):
+        set_entry(f, "deltaT", "1e-4")

@@ -14,9 +14,19 @@ from pathlib import Path
 
 
 def set_entry(path: Path, key: str, value: str) -> None:
-    """Replace the first ``key value;`` entry of a dictionary file."""
+    """Replace the first ``key value;`` entry of a dictionary file. A comment
+    after it on the same line describes the old value, so where the value
+    changes it becomes ``// was <old value>``."""
     text = path.read_text()
-    new, n = re.subn(rf"(^|\s){re.escape(key)}\s+[^;]+;", rf"\g<1>{key} {value};", text, count=1)
+
+    def repl(m: re.Match) -> str:
+        old = m.group(2).strip()
+        comment = m.group(3) or ""
+        if comment and old != value:
+            comment = f"{comment[:len(comment) - len(comment.lstrip())]}// was {old}"
+        return f"{m.group(1)}{key} {value};{comment}"
+
+    new, n = re.subn(rf"(^|\s){re.escape(key)}\s+([^;]+);([ \t]*//[^\n]*)?", repl, text, count=1)
     if n != 1:
         raise KeyError(f"{key!r} not found in {path}")
     path.write_text(new)
