@@ -126,7 +126,6 @@ def _flume(copy_case, d0, L, h, H, T, end, gauges):
     import re
     cd = re.sub(r"endTime\s+[^;]+;", f"endTime {end};", cd)
     cd = re.sub(r"writeInterval\s+[^;]+;", f"writeInterval {end};", cd, count=1)
-    cd = re.sub(r"maxCo\s+[^;]+;", "maxCo 0.2;", cd)
     cd = re.sub(r"maxDeltaT\s+[^;]+;", f"maxDeltaT {5e-4 * (d0 / 0.01) ** 0.5:g};", cd)
     start = cd.index("functions")
     cd = cd[:start] + ("functions { gauges { type waveGauges; locations (%s); stillWaterLevel %g; } }\n"
@@ -190,7 +189,7 @@ def test_still_tank_gauge_reads_zero(copy_case):
 
 @pytest.mark.slow
 def test_generated_wave_height_matches_first_order_wavemaker_theory(copy_case):
-    """A flat 3 m flume at d0 = 10 mm (4-8 minutes). Gauges 1.5 h0 and 3 h0
+    """A flat 3 m flume at d0 = 10 mm (under 2 minutes on the AMD EPYC VM). Gauges 1.5 h0 and 3 h0
     from the paddle, beyond its evanescent modes; the wave height over one period
     from t = 1.5 T (the ramp is one period; the reflection from the far wall comes
     back after t = 4.3 s) is compared with the target H the stroke was set for. 15 %: the
