@@ -464,6 +464,12 @@ def impact_time(run: Path, after: float = 0.0) -> float:
     return float(t[near[np.argmax(p[near, 2])]])
 
 
+def mean_sd(values) -> str:
+    """'mean (sd)' to two decimals; the sd is '-' for a single value (no spread from one run)."""
+    v = np.asarray(values, dtype=float)
+    return f"{v.mean():.2f} ({v.std(ddof=1):.2f})" if len(v) > 1 else f"{v.mean():.2f} (-)"
+
+
 def peak_measures(t: np.ndarray, p: np.ndarray, t_peak: float, half: float = 0.01, avg: float = 1e-3,
                   res: float = 1e-5) -> dict[str, float]:
     """Around a pressure peak at ``t_peak``: the impulse (the integral of p over
@@ -503,15 +509,11 @@ def time_step_table(runs: list[Path]) -> None:
              "|---|---|---|---|---|---|"]
     rows = ["\n| run | maxCo | dt [ms] | raw P3 peak | 1 ms mean | impulse [p* ms] |", "|---|---|---|---|---|---|"]
 
-    def stat(v):
-        v = np.asarray(v)
-        return f"{v.mean():.2f} ({v.std(ddof=1):.2f})" if len(v) > 1 else f"{v.mean():.2f} (-)"
-
     for co in sorted(groups, reverse=True):
         g = groups[co]
         dts = [1e3 * m["dt"] for _, _, m in g]
-        lines.append(f"| {co:g} | {len(g)} | {min(dts):.2f}-{max(dts):.2f} | {stat([r for _, r, _ in g])} | "
-                     f"{stat([m['average'] for _, _, m in g])} | {stat([1e3 * m['impulse'] for _, _, m in g])} |")
+        lines.append(f"| {co:g} | {len(g)} | {min(dts):.2f}-{max(dts):.2f} | {mean_sd([r for _, r, _ in g])} | "
+                     f"{mean_sd([m['average'] for _, _, m in g])} | {mean_sd([1e3 * m['impulse'] for _, _, m in g])} |")
         rows += [f"| `{run.parent.name}/{run.name}` | {co:g} | {1e3 * m['dt']:.3f} | {r:.2f} | {m['average']:.2f} | "
                  f"{1e3 * m['impulse']:.1f} |" for run, r, m in g]
     RESULTS.mkdir(exist_ok=True)
@@ -811,9 +813,7 @@ def ensemble_report() -> None:
                        f"{' / '.join(map(str, imp['false_zeros_under_water']))} | {w['H_F']:.3f} | {w['h_d']:.3f} | "
                        f"{info['wall_s']:.0f} |")
         pk = np.array(peaks)
-        sd = pk.std(axis=0, ddof=1) if len(pk) > 1 else np.full(4, np.nan)   # no spread from one run
-        sec.append("| mean (sd) | " + " | ".join(f"{m:.2f} ({'-' if np.isnan(s) else f'{s:.2f}'})"
-                                                 for m, s in zip(pk.mean(axis=0), sd))
+        sec.append("| mean (sd) | " + " | ".join(mean_sd(pk[:, k]) for k in range(pk.shape[1]))
                    + " | | | | | | | |")
         within = int(np.sum(np.abs(pk[:, 2] / EXP["P3"] - 1) <= 0.2))
         sec.append(f"\nP3 within 20 % of {EXP['P3']} in {within} of {len(pk)} runs.")
